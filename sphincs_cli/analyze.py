@@ -240,3 +240,27 @@ def _print_modes(rep):
                    f"{num(rep.get(f'{lab}_ref_kHz'), '11.4f')}"
                    f"{num(rep.get(f'{lab}_error'), '+10.4f')}"
                    f"{num(p.get('amplitude'), '11.3g')}{num(p.get('damping_ms'), '10.3g')}")
+
+
+@main.command("constraints")
+@click.argument("run_dirs", nargs=-1, required=True, type=click.Path(file_okay=False))
+@click.option("--quantity", default="H_L2", show_default=True,
+              type=click.Choice(["H_L2", "M_L2", "G_L2", "solution_error"]),
+              help="what convergence_order is measured on, given several runs.")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="write a plot (PNG) of the constraint norms against time.")
+@click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
+@guarded
+def constraints_cmd(run_dirs, quantity, plot, as_json):
+    """Constraint norms of bssn runs against time (Hamiltonian H, momentum M, Gamma G = Gt - Gd,
+    L2 over the composite grid), growth and stability of each run, and, given runs of one scene
+    at several resolutions, the convergence order of each norm between consecutive ones."""
+    from stages.analyze.constraints import constraints_report, plot_constraints
+
+    report, datasets = constraints_report(run_dirs, quantity)
+    if plot:
+        plot_constraints(report, datasets, plot)
+    if as_json:
+        print_json(report)
+        return
+    _print_nested(report)

@@ -30,8 +30,10 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
 
     OVERRIDES are 'table.key=value' pairs applied to the scene, e.g. hydro.neighbours=100
     scene.t_end=0.2. Scenes available now: spacetime = "minkowski" (special-relativistic
-    SPH in a periodic box; no mesh is built) and spacetime = "cowling" (GR-SPH in the frozen
-    metric of a TOV star, interpolated from the mesh to the particles; never evolved).
+    SPH in a periodic box; no mesh is built), spacetime = "cowling" (GR-SPH in the frozen
+    metric of a TOV star, interpolated from the mesh to the particles; never evolved) and
+    spacetime = "bssn" with a [vacuum] table (the metric alone, evolved by BSSN on the nested
+    mesh: noise, plane waves, a puncture; needs no --initial).
     """
     from stages.errors import UserInputError
     from stages.evolve.driver import Run
@@ -42,19 +44,24 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
         click.echo(check_scene(scene_file, overrides))
         return
     scene = load_scene(scene_file, overrides)
-    if scene["scene"]["spacetime"] == "bssn":
-        raise UserInputError("spacetime = 'bssn' is not available in this version; 'minkowski' "
-                             "and 'cowling' scenes can be evolved")
+    vacuum = "vacuum" in scene
+    if scene["scene"]["spacetime"] == "bssn" and not vacuum:
+        raise UserInputError("a bssn scene with particles (the coupled evolution) is not "
+                             "available in this version; add a [vacuum] table to evolve the "
+                             "metric alone")
     if grid is not None and scene["scene"]["spacetime"] != "cowling":
         raise UserInputError("--grid gives the frozen metric of a cowling scene; this scene is "
                              f"{scene['scene']['spacetime']}")
     out = Path(outdir)
-    ckpt = out / "checkpoint.h5"
     progress = Progress("t")
 
     def report(t, t_end, step, wall):
         progress.fraction(t / t_end, f"t = {t:.4g} / {t_end:.4g}, step {step}")
 
+    if vacuum:
+        _evolve_vacuum(scene, initial, out, restart, force, progress, report)
+        return
+    ckpt = out / "checkpoint.h5"
     if restart:
         if not ckpt.exists():
             raise UserInputError(f"there is no checkpoint to restart from in {out}")
@@ -77,4 +84,34 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
         sys.exit(3)
     progress.done()
     click.echo(f"reached t = {state.t:.6g} after {state.step} steps in {run.wall:.1f} s; "
+               f"run directory {out}")
+
+
+def _evolve_vacuum(scene, initial, out, restart, force, progress, report):
+    from stages.errors import SimulationError, UserInputError
+    from stages.evolve.vacuum_driver import VacuumRun
+
+    if initial is not None:
+        raise UserInputError("a vacuum bssn scene makes its own initial data from [vacuum]; "
+                             "drop --initial")
+    ckpt = out / "checkpoint.nc"
+    if restart:
+        if not ckpt.exists():
+            raise UserInputError(f"there is no checkpoint to restart from in {out}")
+        run = VacuumRun.from_checkpoint(scene, out, progress=report)
+    else:
+        if ckpt.exists() and not force:
+            raise UserInputError(f"{out} already holds a run; use --restart to continue it or "
+                                 f"--force to overwrite it")
+        run = VacuumRun.from_scene(scene, out, progress=report)
+        for old in [*out.glob("grid_*.nc"), ckpt, out / "diagnostics.nc"]:
+            old.unlink(missing_ok=True)
+    try:
+        run.run()
+    except SimulationError as err:
+        progress.done()
+        click.echo(f"sphincs-evolve: stopped: {err}; the last good state is in {ckpt}", err=True)
+        sys.exit(3)
+    progress.done()
+    click.echo(f"reached t = {run.t:.6g} after {run.step_count} steps in {run.wall:.1f} s; "
                f"run directory {out}")

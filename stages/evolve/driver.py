@@ -23,6 +23,7 @@ import numpy as np
 from stages.errors import UserInputError
 from stages.evolve.con2prim import prim_to_cons
 from stages.evolve.gr_system import GRHydro
+from stages.evolve.run_common import check_same_physics, next_multiple
 from stages.evolve.sr_system import HydroParams, SimulationError, SRHydro, State
 from stages.evolve.star_start import star_state
 from stages.initial_data.tov import TOVStar
@@ -133,7 +134,8 @@ class Run:
     def from_checkpoint(cls, scene, path, outdir, progress=None):
         arrays, eos_attrs, box, attrs = read_particles(path, kinds=("checkpoint",))
         _check_eos(scene, eos_attrs, path)
-        _check_same_physics(scene, attrs, path)
+        check_same_physics(scene, tomllib.loads(attrs["scene"]), path,
+                           ("scene", "eos", "hydro", "domain", "grid"))
         spacetime = star = None
         if scene["scene"]["spacetime"] != "minkowski":
             out = Path(outdir)
@@ -272,8 +274,8 @@ class Run:
                 write_grid(self.out / "spacetime.nc", sp.layout, ADM_FIELDS, sp.data,
                            star_identity(self.star))
             self.write_snapshot()
-        next_snap = _next_multiple(self.state.t, out["snapshot_every"])
-        next_ckpt = _next_multiple(self.state.t, out["checkpoint_every"])
+        next_snap = next_multiple(self.state.t, out["snapshot_every"])
+        next_ckpt = next_multiple(self.state.t, out["checkpoint_every"])
         t0 = time.perf_counter()
         eps = 1e-12 * max(1.0, t_end)
         while self.state.t < t_end - eps:
@@ -335,10 +337,6 @@ def _problem(attrs):
     return {k: v for k, v in attrs.items() if k.startswith("problem_")}
 
 
-def _next_multiple(t, every):
-    return (math.floor(t / every + 1e-9) + 1) * every
-
-
 def _check_eos(scene, eos_attrs, path):
     eos = scene_eos(scene)
     if eos_attrs.get("kind") != eos.kind or eos_attrs.get("parameters") != eos.to_attrs()["parameters"]:
@@ -356,14 +354,3 @@ def _check_cold_eos(scene, eos_attrs, path):
         raise UserInputError(f"{path} was built with the EOS {star_eos.kind} "
                              f"{eos_attrs.get('parameters')}, whose cold curve differs from the "
                              f"scene's {eos.kind} {eos.to_attrs()['parameters']}")
-
-
-def _check_same_physics(scene, attrs, path):
-    """A restart must continue the same physics: everything but t_end and outputs must agree."""
-    old = tomllib.loads(attrs["scene"])
-    for table in ("scene", "eos", "hydro", "domain", "grid"):
-        a = {k: v for k, v in old.get(table, {}).items() if k not in ("t_end", "name")}
-        b = {k: v for k, v in scene.get(table, {}).items() if k not in ("t_end", "name")}
-        if a != b:
-            raise UserInputError(f"the checkpoint {path} was written by a different scene ([{table}] "
-                                  f"differs); restart with the scene that made it")

@@ -44,6 +44,7 @@ class Table:
     # ("table.key", values): the table is required when that key is one of values and must be
     # absent otherwise; None: always optional, its defaults always filled in.
     needed_when: tuple | None = None
+    optional: bool = False  # with needed_when: allowed (not required) when the key matches
 
 
 def _gt(bound):
@@ -109,7 +110,43 @@ SCHEMA = {
                               check=_gt(0)),
         "symmetry": Key("str", "none", "bitant: z >= 0; octant: x, y, z >= 0",
                         choices=("none", "bitant", "octant")),
+        "transverse_points": Key("int", 0, "points along y and z of a thin periodic box for plane "
+                                 "waves; 0: points_per_level", check=_ge(0)),
     }, needed_when=("scene.spacetime", ("cowling", "bssn"))),
+    "bssn": Table("the BSSN evolution of the metric (METHOD.md 5)", {
+        "fd_order": Key("int", 4, "order of the centred finite differences", choices=(4, 6)),
+        "integrator": Key("str", "rk4", "time integrator of the metric", choices=("rk4", "ssprk3")),
+        "courant": Key("float", 0.25, "dt / dx on the finest level", check=_gt(0)),
+        "dissipation": Key("float", 0.2, "Kreiss-Oliger strength eps (SPHINCS_BSSN: 0.2)",
+                           check=_ge(0)),
+        "slicing": Key("str", "1+log", "lapse condition d_t alpha = -f alpha^n K: 1+log (f = 2, "
+                       "n = 1), harmonic (f = 1, n = 2) or geodesic (alpha fixed)",
+                       choices=("1+log", "harmonic", "geodesic")),
+        "shift": Key("str", "gamma-driver", "shift condition: the first-order Gamma driver "
+                     "d_t beta^i = C (Gt^i - eta beta^i), or zero shift",
+                     choices=("gamma-driver", "zero")),
+        "shift_gamma_coeff": Key("float", 0.75, "C of the Gamma driver", check=_gt(0)),
+        "eta": Key("float", 1.0, "damping of the Gamma driver, 1/Msun (1/M of a puncture)",
+                   check=_ge(0)),
+        "advect_lapse": Key("bool", False, "add beta^k d_k alpha to the lapse condition"),
+        "advect_shift": Key("bool", False, "add beta^k d_k beta^i to the shift condition"),
+        "boundary": Key("str", "radiative", "outer boundary: Sommerfeld (radiative) or a "
+                        "periodic box", choices=("radiative", "periodic")),
+        "constraint_mask_radius": Key("length", 0.0, "constraint norms leave out r < this "
+                                      "(a black hole's interior)", check=_ge(0)),
+    }, needed_when=("scene.spacetime", ("bssn",))),
+    "vacuum": Table("vacuum initial data of a metric-only bssn scene (no particles)", {
+        "data": Key("str", REQUIRED, "noise: Minkowski plus noise; linear_wave, gauge_wave: "
+                    "plane waves along x through the periodic box; puncture: Brill-Lindquist",
+                    choices=("noise", "linear_wave", "gauge_wave", "puncture")),
+        "amplitude": Key("float", 0.0, "noise amplitude or wave amplitude", check=_ge(0)),
+        "mass": Key("float", 1.0, "puncture mass, Msun", check=_gt(0)),
+        "lapse": Key("str", "precollapsed", "puncture lapse: psi^-2 or 1",
+                     choices=("precollapsed", "one")),
+        "seed": Key("int", 1, "seed of the noise", check=_ge(0)),
+        "mass_radius": Key("length", 0.0, "half-width of the cube of the ADM mass estimate; 0: "
+                           "half the outer boundary", check=_ge(0)),
+    }, needed_when=("scene.spacetime", ("bssn",)), optional=True),
     "perturbation": Table("what is added to a star's initial data (mesh scenes)", {
         "velocity_amplitude": Key("float", 0.0, "largest radial Eulerian speed added, in units "
                                   "of c (negative: inwards)",
@@ -121,6 +158,8 @@ SCHEMA = {
     }),
     "output": Table("what is written and measured", {
         "snapshot_every": Key("time", 0.1, "time between snapshots", check=_gt(0)),
+        "diagnostics_every": Key("time", 0.0, "time between rows of the metric's diagnostics "
+                                 "(bssn scenes); 0: every step", check=_ge(0)),
         "checkpoint_every": Key("time", 0.1, "time between checkpoints", check=_gt(0)),
         "diagnostics": Key("list[str]",
                            ("energy", "momentum", "baryon_number", "con2prim", "dissipation"),
@@ -279,6 +318,8 @@ def _presence_ok(name, table, present, scene):
     ref_table, _, ref_key = ref.partition(".")
     value = scene[ref_table][ref_key]
     needed = value in values
+    if needed and not present and table.optional:
+        return False
     if needed and not present:
         required = [k for k, spec in table.keys.items() if spec.default is REQUIRED]
         raise UserInputError(f"[{name}] is required when {ref} = {value!r}; "
@@ -359,7 +400,8 @@ def describe_schema():
         note = ""
         if table.needed_when:
             ref, values = table.needed_when
-            note = f" (required when {ref} is {' or '.join(values)}, absent otherwise)"
+            note = (f" ({'allowed' if table.optional else 'required'} when {ref} is "
+                    f"{' or '.join(values)}, absent otherwise)")
         lines = [f"[{name}]  {table.doc}{note}"]
         for leaf, key in table.keys.items():
             facts = [key.kind, "required" if key.default is REQUIRED else
@@ -386,13 +428,31 @@ def check_scene(path, overrides=()):
     """A short summary of what the scene composes; raises UserInputError on any problem."""
     scene = load_scene(path, overrides)
     s, eos, h, out = scene["scene"], scene["eos"], scene["hydro"], scene["output"]
-    lines = [f"{s['name']} until t = {_time(s['t_end'])}",
-             f"{s['spacetime']}: {_SPACETIMES[s['spacetime']]}"]
+    what = ("BSSN metric evolved on the mesh alone (vacuum)" if "vacuum" in scene
+            else _SPACETIMES[s["spacetime"]])
+    lines = [f"{s['name']} until t = {_time(s['t_end'])}", f"{s['spacetime']}: {what}"]
     if "grid" in scene:
         g = scene["grid"]
         r = g["outer_boundary"]
         lines.append(f"grid: {g['levels']} levels of {g['points_per_level']}^3 points, outer "
                      f"boundary {r:.6g} ({units.code_to_km(r):.4g} km), symmetry {g['symmetry']}")
+    if "bssn" in scene:
+        b = scene["bssn"]
+        shift = (f"Gamma driver (C = {b['shift_gamma_coeff']:g}, eta = {b['eta']:g})"
+                 if b["shift"] == "gamma-driver" else "zero shift")
+        lines.append(f"bssn: {b['fd_order']}th-order differences, {b['integrator']} at courant "
+                     f"{b['courant']:g}, Kreiss-Oliger {b['dissipation']:g}, {b['slicing']} "
+                     f"slicing, {shift}, {b['boundary']} boundary")
+    if "vacuum" in scene:
+        v = scene["vacuum"]
+        what = {"puncture": f"mass {v['mass']:g}, {v['lapse']} lapse",
+                "noise": f"amplitude {v['amplitude']:g}, seed {v['seed']}"}.get(
+                    v["data"], f"amplitude {v['amplitude']:g}")
+        lines.append(f"vacuum data: {v['data']} ({what}); no particles, no EOS")
+        lines.append(f"output: grid snapshots every {_time(out['snapshot_every'])}, checkpoints "
+                     f"every {_time(out['checkpoint_every'])}, diagnostics every "
+                     + (_time(out["diagnostics_every"]) if out["diagnostics_every"] else "step"))
+        return "\n".join(lines)
     parameters = _EOS_PARAMETERS.get(eos["kind"], ("gamma_th",))
     lines.append(f"eos: {eos['kind']} " + ", ".join(f"{p} = {eos[p]:.6g}" for p in parameters))
     neighbours = h["neighbours"] or "the kernel's default number of"

@@ -13,6 +13,9 @@ interior points from 0 to R_l; its ghosts below 0 are mirror images of interior 
 and a field's value there is parity * value at -x (parity -1 for a component that changes sign
 under the reflection, e.g. beta^z or gamma_xz for z -> -z).
 
+A periodic single-level mesh may be thin: `transverse` points along y and z (same spacing), for
+plane-wave tests whose fields do not depend on y or z (Alcubierre et al. 2004).
+
 Grid functions of one kind are one array (levels, nvar, nx, ny, nz), ghosts included
 (DESIGN.md: arrays per level; all levels share a shape, so one array holds them all).
 """
@@ -50,6 +53,7 @@ class MeshLayout:
     outer: float  # half-width of level 0 (code units)
     symmetry: str = "none"
     ghost: int = 4
+    transverse: int = 0  # points along y and z of a thin single level; 0: `points`
 
     def __post_init__(self):
         if self.symmetry not in SYMMETRIES:
@@ -60,11 +64,20 @@ class MeshLayout:
                                  f"points per direction, not {self.levels} levels of {self.points}")
         if not self.outer > 0.0:
             raise UserInputError(f"the outer boundary must be > 0, not {self.outer}")
+        if self.levels > 1 and self.points % 4:
+            raise UserInputError(f"nested levels need a multiple of 4 points per direction (a fine "
+                                 f"level's cells must halve whole coarse cells), not {self.points}")
+        if self.transverse and (self.levels > 1 or self.symmetry != "none"
+                                or self.transverse < self.ghost or self.transverse % 2):
+            raise UserInputError(f"a thin mesh (transverse = {self.transverse} points) must be one "
+                                 f"level without symmetry, with an even number >= {self.ghost} "
+                                 f"of transverse points")
 
     @classmethod
     def from_scene(cls, grid):
         return cls(levels=grid["levels"], points=grid["points_per_level"],
-                   outer=grid["outer_boundary"], symmetry=grid["symmetry"])
+                   outer=grid["outer_boundary"], symmetry=grid["symmetry"],
+                   transverse=grid.get("transverse_points", 0))
 
     @property
     def mirrored(self):
@@ -76,17 +89,20 @@ class MeshLayout:
     def dx(self, level):
         return 2.0 * self.half_width(level) / self.points
 
+    def _points(self, d):
+        return self.transverse if self.transverse and d > 0 else self.points
+
     @property
     def shape(self):
         """(nx, ny, nz) of one level's arrays, ghosts included."""
-        return tuple((self.points // 2 if m else self.points) + 2 * self.ghost
-                     for m in self.mirrored)
+        return tuple((self._points(d) // 2 if m else self._points(d)) + 2 * self.ghost
+                     for d, m in enumerate(self.mirrored))
 
     def origin(self, level):
         """(3,) coordinates of array index (0, 0, 0) of a level."""
         dx = self.dx(level)
-        R = self.half_width(level)
-        return np.array([(0.0 if m else -R) + (0.5 - self.ghost) * dx for m in self.mirrored])
+        return np.array([(0.0 if m else -0.5 * self._points(d) * dx) + (0.5 - self.ghost) * dx
+                         for d, m in enumerate(self.mirrored)])
 
     def axis(self, level, d):
         """Coordinates of the points along axis d (ghosts included)."""
@@ -112,10 +128,11 @@ class MeshLayout:
 
     def attrs(self):
         return {"levels": self.levels, "points_per_level": self.points,
-                "outer_boundary": self.outer, "symmetry": self.symmetry, "ghost": self.ghost}
+                "outer_boundary": self.outer, "symmetry": self.symmetry, "ghost": self.ghost,
+                "transverse_points": self.transverse}
 
     @classmethod
     def from_attrs(cls, a):
         return cls(levels=int(a["levels"]), points=int(a["points_per_level"]),
                    outer=float(a["outer_boundary"]), symmetry=str(a["symmetry"]),
-                   ghost=int(a["ghost"]))
+                   ghost=int(a["ghost"]), transverse=int(a.get("transverse_points", 0)))

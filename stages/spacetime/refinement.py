@@ -9,6 +9,8 @@ Levels share one array (levels, nvar, nx, ny, nz) (stages/spacetime/mesh.py). Pr
 uses one (n_fine, n_coarse) weight matrix per axis, so a level is three tensor contractions.
 """
 
+import functools
+
 import numpy as np
 
 
@@ -46,20 +48,49 @@ def prolong(layout, coarse, fine_level):
     return out
 
 
-def fill_fine_ghosts(data, layout, level):
-    """Outer ghost shell of `level` (faces that are not mirror planes) from level - 1."""
+@functools.lru_cache(maxsize=64)
+def _ghost_blocks(layout, level):
+    """The fine ghost shell of `level` as disjoint index blocks, each a tensor product of row
+    sets, with each axis's prolongation rows trimmed to the coarse columns they touch:
+    [(rows (3,), columns (3,), matrices (3,))]. Faces below a mirror plane are left out."""
     g = layout.ghost
-    fine = prolong(layout, data[level - 1], level)
-    mask = np.zeros(layout.shape, dtype=bool)
+    P = [prolongation_matrix(layout, level, d) for d in range(3)]
+    ghost_rows, inner_rows = [], []
     for d, mirrored in enumerate(layout.mirrored):
-        lo = [slice(None)] * 3
-        hi = [slice(None)] * 3
-        lo[d] = slice(0, g)
-        hi[d] = slice(layout.shape[d] - g, None)
-        if not mirrored:
-            mask[tuple(lo)] = True
-        mask[tuple(hi)] = True
-    data[level][:, mask] = fine[:, mask]
+        n = layout.shape[d]
+        rows = np.arange(n)
+        shell = (rows >= n - g) if mirrored else ((rows < g) | (rows >= n - g))
+        ghost_rows.append(rows[shell])
+        inner_rows.append(rows[~shell])
+    blocks = []
+    for d in range(3):  # axis d in its ghost rows, earlier axes inside, later axes anywhere
+        rows = [inner_rows[e] if e < d else ghost_rows[e] if e == d else np.arange(layout.shape[e])
+                for e in range(3)]
+        if any(len(r) == 0 for r in rows):
+            continue
+        cols, mats = [], []
+        for e in range(3):
+            sub = P[e][rows[e]]
+            used = np.nonzero(np.any(sub != 0.0, axis=0))[0]
+            c = slice(int(used[0]), int(used[-1]) + 1)
+            cols.append(c)
+            mats.append(np.ascontiguousarray(sub[:, c]))
+        blocks.append((rows, cols, mats))
+    return blocks
+
+
+def fill_fine_ghosts(data, layout, level):
+    """Outer ghost shell of `level` (faces that are not mirror planes) from level - 1: the
+    cubic prolongation evaluated only on the shell, face block by face block."""
+    coarse = data[level - 1]
+    fine = data[level]
+    for rows, cols, mats in _ghost_blocks(layout, level):
+        t = coarse[:, cols[0], cols[1], cols[2]]
+        t = np.tensordot(mats[0], t, axes=([1], [1]))  # (fx, v, cy, cz)
+        t = np.tensordot(mats[1], t, axes=([1], [2]))  # (fy, fx, v, cz)
+        t = np.tensordot(mats[2], t, axes=([1], [3]))  # (fz, fy, fx, v)
+        fine[:, rows[0][:, None, None], rows[1][None, :, None], rows[2][None, None, :]] = \
+            t.transpose(3, 2, 1, 0)
 
 
 def restrict(data, layout, level):
