@@ -23,7 +23,9 @@ the gauge speed sqrt(f) of 1+log slicing.
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
+from numba import prange
 
 from stages.errors import UserInputError
 from stages.spacetime import bssn_rhs
@@ -45,6 +47,22 @@ _IMAGINARY_REACH = {"rk4": 2.0 * math.sqrt(2.0), "ssprk3": math.sqrt(3.0)}
 _D1_RADIUS = {4: 1.3722, 6: 1.5861}
 
 PARITY = tensor_parity(bv.BSSN_FIELDS)
+
+
+@numba.njit(cache=True, parallel=True)
+def _rk4_update(u, k, acc, stage, w, c):
+    """acc += w k and stage = u + c k, in one pass over the flat arrays (c = 0: acc only)."""
+    for i in prange(u.size):
+        acc[i] += w * k[i]
+        if c != 0.0:
+            stage[i] = u[i] + c * k[i]
+
+
+@numba.njit(cache=True, parallel=True)
+def _ssp_update(u, y, k, a, b, dt, out):
+    """out = a u + b (y + dt k) over the flat arrays (out may be y)."""
+    for i in prange(u.size):
+        out[i] = a * u[i] + b * (y[i] + dt * k[i])
 
 
 @dataclass(frozen=True)
@@ -139,31 +157,28 @@ class BSSNEvolution:
     def step(self, u, dt, sources=None):
         """u advanced by dt (a new array; u is untouched)."""
         k, stage, acc = self._buffers(u)
+        flat = [a.reshape(-1) for a in (u, k, stage, acc)]
         if self.params.integrator == "rk4":
             np.copyto(acc, u)
             src = u
-            for weight, reach in ((1 / 6, 0.5), (1 / 3, 0.5), (1 / 3, 1.0), (1 / 6, None)):
+            for weight, reach in ((1 / 6, 0.5), (1 / 3, 0.5), (1 / 3, 1.0), (1 / 6, 0.0)):
                 self.rhs(src, k, sources)
-                acc += (weight * dt) * k
-                if reach is not None:  # the next stage's state u + reach dt k
-                    np.multiply(k, reach * dt, out=stage)
-                    stage += u
+                # acc collects the weighted slopes; stage is the next one's state u + reach dt k
+                _rk4_update(flat[0], flat[1], flat[3], flat[2], weight * dt, reach * dt)
+                if reach:
                     self.finish_substep(stage)
                     src = stage
             new = acc.copy()
         else:  # SSP-RK3, Shu & Osher 1988
             self.rhs(u, k, sources)
-            np.multiply(k, dt, out=stage)
-            stage += u
+            _ssp_update(flat[0], flat[0], flat[1], 0.0, 1.0, dt, flat[2])
             self.finish_substep(stage)
             self.rhs(stage, k, sources)
-            stage += dt * k
-            stage *= 0.25
-            stage += 0.75 * u
+            _ssp_update(flat[0], flat[2], flat[1], 0.75, 0.25, dt, flat[2])
             self.finish_substep(stage)
             self.rhs(stage, k, sources)
-            stage += dt * k
-            new = (2.0 / 3.0) * stage + (1.0 / 3.0) * u
+            new = np.empty_like(u)
+            _ssp_update(flat[0], flat[2], flat[1], 1.0 / 3.0, 2.0 / 3.0, dt, new.reshape(-1))
         for level in range(self.layout.levels - 1, 0, -1):
             restrict(new, self.layout, level)
         self.finish_substep(new)

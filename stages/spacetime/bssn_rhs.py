@@ -84,9 +84,12 @@ G_GTU, G_CHR, G_GD, G_RIC = 0, 6, 24, 27
 NGEO = 33
 NCON = 7  # H, M_x, M_y, M_z, G^x, G^y, G^z
 FOUR_PI = 4.0 * math.pi
+# fused multiply-add, reassociation and reciprocals, but NaN and inf semantics kept (a
+# non-finite state must still show as one)
+FAST = {"contract", "reassoc", "arcp", "nsz"}
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=FAST)
 def _first_derivatives(u, i0, ns, lo, hi, inv_dx, order, d1s, adv):
     """Pass 1a on the slab of x-planes i0 .. i0 + ns - 1: d1s[.., 3 v + a] = d_a u_v and
     adv[.., v] = beta^k d_k u_v (upwinded)."""
@@ -107,16 +110,23 @@ def _first_derivatives(u, i0, ns, lo, hi, inv_dx, order, d1s, adv):
                 o[3 * v] = fd.d1(u, v, i, j, k, 0, order) * inv_dx[0]
                 o[3 * v + 1] = fd.d1(u, v, i, j, k, 1, order) * inv_dx[1]
                 o[3 * v + 2] = fd.d1(u, v, i, j, k, 2, order) * inv_dx[2]
+                # beta D_upwind = beta (D+ + D-)/2 + |beta| (D+ - D-)/2: no branch
+                # (McLachlan's symmetric/antisymmetric split)
                 b0 = u[BETA, i, j, k]
                 b1 = u[BETA + 1, i, j, k]
                 b2 = u[BETA + 2, i, j, k]
-                adv[ii, jj, kk, v] = (
-                    b0 * fd.d1_upwind(u, v, i, j, k, 0, order, b0 > 0.0) * inv_dx[0]
-                    + b1 * fd.d1_upwind(u, v, i, j, k, 1, order, b1 > 0.0) * inv_dx[1]
-                    + b2 * fd.d1_upwind(u, v, i, j, k, 2, order, b2 > 0.0) * inv_dx[2])
+                f0 = fd.d1_upwind(u, v, i, j, k, 0, order, True)
+                r0 = fd.d1_upwind(u, v, i, j, k, 0, order, False)
+                f1 = fd.d1_upwind(u, v, i, j, k, 1, order, True)
+                r1 = fd.d1_upwind(u, v, i, j, k, 1, order, False)
+                f2 = fd.d1_upwind(u, v, i, j, k, 2, order, True)
+                r2 = fd.d1_upwind(u, v, i, j, k, 2, order, False)
+                adv[ii, jj, kk, v] = ((b0 * (f0 + r0) + abs(b0) * (f0 - r0)) * inv_dx[0]
+                                      + (b1 * (f1 + r1) + abs(b1) * (f1 - r1)) * inv_dx[1]
+                                      + (b2 * (f2 + r2) + abs(b2) * (f2 - r2)) * inv_dx[2]) * 0.5
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True)  # exact cancellation on constants: no reassociation
 def _second_derivatives(u, i0, ns, lo, hi, inv_dx, order, d2s):
     """Pass 1b on the slab: d2s[.., 6 q + p] = d_a d_b u_SECOND[q] for the pair p = SYM[a, b]
     (axes spelt out as constants, as in pass 1a)."""
@@ -142,7 +152,7 @@ def _second_derivatives(u, i0, ns, lo, hi, inv_dx, order, d2s):
                 o[6 * q + 5] = fd.d2(u, v, i, j, k, 2, 2, order) * zz
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=FAST)
 def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
     """Pass 2: gt^ij, Gt^k_ij = gt^kl Gt_lij, Gd^i = gt^jk Gt^i_jk and W^2 R_ij (module doc)."""
     nyi = hi[1] - lo[1]
@@ -240,7 +250,7 @@ def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
                 g[G_GD + a] = gd[a]
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=FAST)
 def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift_c, eta,
                advect_lapse, advect_shift, out):
     """Pass 3: the right-hand sides of every variable on the slab (module doc)."""
@@ -372,7 +382,7 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
                                           + (ad[BETA + a] if advect_shift else 0.0))
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=FAST)
 def _constraints(u, i0, ns, lo, hi, d1s, geo, src, matter, out):
     """H, M_i and G^i on the slab (module doc)."""
     nyi = hi[1] - lo[1]
