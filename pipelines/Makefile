@@ -6,13 +6,15 @@ OUT := out
 export PATH := $(BIN):$(PATH)
 
 .PHONY: demo demo-shocktube demo-cowling tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
-	tov-cowling cowling-stress bench-cowling
+	tov-cowling cowling-stress bench-cowling \
+	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
 # 1e5 APM particles on it, the SLy mass-radius sequence, the special-relativistic shock
-# tube (Marti & Mueller problem 1 at nx = 80), and the star's radial oscillation in the
-# Cowling approximation (4000 particles, 2 ms), compared with REFERENCES.md and METHOD.md 11.2.
-demo: tov-star tov-particles demo-shocktube demo-cowling
+# tube (Marti & Mueller problem 1 at nx = 80), the star's radial oscillation in the
+# Cowling approximation (4000 particles, 2 ms), compared with REFERENCES.md and METHOD.md 11.2,
+# and BSSN: the gauge wave's convergence order and a puncture's first 20 M.
+demo: tov-star tov-particles demo-shocktube demo-cowling demo-bssn
 	sphincs-id sequence --eos SLy --json --plot $(OUT)/demo/sly_mass_radius.png > $(OUT)/demo/sly_sequence.json
 	python scripts/headline.py $(OUT)/demo
 
@@ -28,6 +30,15 @@ demo-cowling:
 	sphincs-evolve scenes/tov-cowling.toml --initial $(OUT)/demo/cowling_star.h5 --out $(OUT)/demo/cowling_run --force
 	sphincs-analyze modes $(OUT)/demo/cowling_run --json --t-min "$(COWLING_TMIN)" --plot $(OUT)/demo/cowling_spectrum.png > $(OUT)/demo/cowling.json
 	sphincs-analyze run $(OUT)/demo/cowling_run --json > $(OUT)/demo/cowling_health.json
+
+# BSSN: the gauge wave at two resolutions (2 crossing times) and a puncture on 5 levels for 20 M
+demo-bssn:
+	@mkdir -p $(OUT)/demo
+	sphincs-evolve scenes/bssn-gauge-wave.toml scene.t_end=2 --out $(OUT)/demo/gw_50 --force
+	sphincs-evolve scenes/bssn-gauge-wave.toml scene.t_end=2 grid.points_per_level=100 --out $(OUT)/demo/gw_100 --force
+	sphincs-analyze constraints $(OUT)/demo/gw_50 $(OUT)/demo/gw_100 --json --plot $(OUT)/demo/bssn_gauge_wave.png > $(OUT)/demo/bssn_gw.json
+	sphincs-evolve scenes/bssn-puncture.toml scene.t_end=20 grid.levels=5 grid.points_per_level=24 grid.outer_boundary=48 vacuum.mass_radius=20 --out $(OUT)/demo/bh --force
+	sphincs-analyze constraints $(OUT)/demo/bh --json --plot $(OUT)/demo/bssn_puncture.png > $(OUT)/demo/bssn_bh.json
 
 tov-star:
 	@mkdir -p $(OUT)/demo
@@ -111,7 +122,60 @@ stress:
 	sphincs-evolve scenes/shocktube.toml --initial $(OUT)/stress/vacuum.h5 --out $(OUT)/stress/vacuum --force scene.t_end=0.1
 	python scripts/stress_summary.py $(OUT)/stress
 
-bench: bench-tov bench-apm bench-sph bench-cowling
+# BSSN "apples with apples" tests (Alcubierre et al. 2004) and a puncture. Each ends with one
+# JSON object. Waves: resolutions rho (points 50 rho on x in [-0.5, 0.5]), 10 crossing times.
+BSSN_RHO ?= 1 2 4
+define bssn_waves
+	@mkdir -p $(OUT)/$(1)
+	for rho in $(BSSN_RHO); do \
+	  /usr/bin/env time -f %e -o $(OUT)/$(1)/wall_$$rho.txt \
+	    sphincs-evolve scenes/$(1).toml grid.points_per_level=$$((50 * rho)) \
+	      --out $(OUT)/$(1)/run_$$rho --force || exit 1; \
+	done
+	sphincs-analyze constraints $(foreach r,$(BSSN_RHO),$(OUT)/$(1)/run_$(r)) --json \
+	  --plot $(OUT)/$(1)/constraints.png > $(OUT)/$(1)/constraints.json
+	python scripts/bssn_summary.py wave results/$(1).json $(OUT)/$(1)/constraints.json $(2) \
+	  $(foreach r,$(BSSN_RHO),$(OUT)/$(1)/wall_$(r).txt)
+endef
+
+# the Hamiltonian constraint converges (the data satisfy the constraints exactly)
+bssn-gauge-wave:
+	$(call bssn_waves,bssn-gauge-wave,H_L2)
+
+# the Hamiltonian constraint is O(A^2) = round-off: the error against the exact solution converges
+bssn-linear-wave:
+	$(call bssn_waves,bssn-linear-wave,solution_error)
+
+# Noise on Minkowski: the production gauge at rho = 1 (100 crossing times) and rho = 2 (50),
+# and without dissipation; AwA's harmonic gauge without dissipation (weakly hyperbolic:
+# linear growth).
+ROBUST_T ?= 100
+ROBUST_T2 ?= 50
+bssn-robust:
+	@mkdir -p $(OUT)/bssn-robust
+	sphincs-evolve scenes/bssn-robust.toml scene.t_end=$(ROBUST_T) --out $(OUT)/bssn-robust/rho1 --force
+	sphincs-evolve scenes/bssn-robust.toml scene.t_end=$(ROBUST_T2) grid.points_per_level=100 vacuum.amplitude=2.5e-11 --out $(OUT)/bssn-robust/rho2 --force
+	sphincs-evolve scenes/bssn-robust.toml scene.t_end=$(ROBUST_T) bssn.dissipation=0 --out $(OUT)/bssn-robust/rho1_no_dissipation --force
+	sphincs-evolve scenes/bssn-robust.toml scene.t_end=$(ROBUST_T) bssn.dissipation=0 bssn.slicing=harmonic bssn.shift=zero --out $(OUT)/bssn-robust/awa_harmonic_no_dissipation --force
+	for r in rho1 rho2 rho1_no_dissipation awa_harmonic_no_dissipation; do \
+	  sphincs-analyze constraints $(OUT)/bssn-robust/$$r --json --plot $(OUT)/bssn-robust/$$r.png > $(OUT)/bssn-robust/$$r.json || exit 1; \
+	done
+	python scripts/bssn_summary.py robust results/bssn-robust.json $(foreach r,rho1 rho2 rho1_no_dissipation awa_harmonic_no_dissipation,$(OUT)/bssn-robust/$(r).json)
+
+# A Schwarzschild puncture on 6 levels for 200 M: it must settle to the trumpet and stay stable.
+PUNCTURE_T ?= 200
+bssn-puncture:
+	@mkdir -p $(OUT)/bssn-puncture
+	/usr/bin/env time -f %e -o $(OUT)/bssn-puncture/wall.txt \
+	  sphincs-evolve scenes/bssn-puncture.toml scene.t_end=$(PUNCTURE_T) --out $(OUT)/bssn-puncture/run --force
+	sphincs-analyze constraints $(OUT)/bssn-puncture/run --json --plot $(OUT)/bssn-puncture/constraints.png > $(OUT)/bssn-puncture/constraints.json
+	python scripts/bssn_summary.py puncture results/bssn-puncture.json $(OUT)/bssn-puncture/constraints.json $(OUT)/bssn-puncture/wall.txt
+
+bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn
+
+bench-bssn:
+	python bench/bench_bssn.py --out results/bench_bssn.json
+	python bench/update_readme.py ../README.md results
 
 bench-cowling:
 	python bench/bench_cowling.py --out results/bench_cowling.json --neighbours 100 --n 4000 16000

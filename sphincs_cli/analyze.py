@@ -263,4 +263,13 @@ def constraints_cmd(run_dirs, quantity, plot, as_json):
     if as_json:
         print_json(report)
         return
-    _print_nested(report)
+    click.echo(f"{'run':28} {'dx':>9} {'t':>8} {'H_L2(0)':>10} {'H_L2(t)':>10} {'growth':>8} "
+               f"{'min lapse':>9}  stable")
+    for r in report["runs"]:
+        click.echo(f"{r['run'][-28:]:28} {r['dx_finest']:9.4g} {r['t_final']:8.4g} "
+                   f"{r['H_L2_initial']:10.3e} {r['H_L2_final']:10.3e} "
+                   f"{r['hamiltonian_growth']:8.3g} {r['min_lapse_final']:9.4f}  "
+                   f"{'yes' if r['stable'] else 'no'}")
+    for q, c in report.get("convergence", {}).items():
+        orders = ", ".join(f"{p['order']:.3f}" for p in c["pairs"])
+        click.echo(f"convergence order of {q}: {orders}")

@@ -59,21 +59,24 @@ def passes(lay, system, u):
     res = {"first_derivatives": 0.0, "second_derivatives": 0.0, "geometry": 0.0,
            "evolution": 0.0}
 
+    def call(name, i0, ns):
+        if name == "first_derivatives":
+            bssn_rhs._first_derivatives(u0, i0, ns, ws.lo, ws.hi, inv_dx, p.fd_order, ws.d1,
+                                        ws.adv)
+        elif name == "second_derivatives":
+            bssn_rhs._second_derivatives(u0, i0, ns, ws.lo, ws.hi, inv_dx, p.fd_order, ws.d2)
+        elif name == "geometry":
+            bssn_rhs._geometry(u0, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.geo)
+        else:
+            bssn_rhs._evolution(u0, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.adv, ws.geo, src,
+                                False, p.harmonic_f, p.harmonic_n, p.shift_gamma_coeff, p.eta,
+                                p.advect_lapse, p.advect_shift, out)
+
     def sweep():
         for i0, ns in ws.slabs():
-            for name, fn in (
-                ("first_derivatives", lambda: bssn_rhs._first_derivatives(
-                    u0, i0, ns, ws.lo, ws.hi, inv_dx, p.fd_order, ws.d1, ws.adv)),
-                ("second_derivatives", lambda: bssn_rhs._second_derivatives(
-                    u0, i0, ns, ws.lo, ws.hi, inv_dx, p.fd_order, ws.d2)),
-                ("geometry", lambda: bssn_rhs._geometry(u0, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2,
-                                                        ws.geo)),
-                ("evolution", lambda: bssn_rhs._evolution(
-                    u0, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.adv, ws.geo, src, False,
-                    p.harmonic_f, p.harmonic_n, p.shift_gamma_coeff, p.eta, p.advect_lapse,
-                    p.advect_shift, out))):
+            for name in res:
                 t0 = time.perf_counter()
-                fn()
+                call(name, i0, ns)
                 res[name] += time.perf_counter() - t0
 
     sweep()
@@ -96,7 +99,7 @@ def measure_threads(fd_order, threads):
     for t in threads:
         numba.set_num_threads(t)
         k = np.zeros_like(u)
-        rhs = _median(lambda: system.rhs(u, k))
+        rhs = _median(lambda k=k: system.rhs(u, k))
         step = _median(lambda: system.step(u, system.dt))
         split = passes(lay, system, u)
         rows[str(t)] = {"ns_per_point_rhs": 1e9 * rhs / n, "ns_per_point_rk4": 1e9 * step / n,

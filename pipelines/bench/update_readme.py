@@ -106,9 +106,68 @@ def table_bench_cowling(r):
     return "\n".join(lines)
 
 
+def table_bssn_wave(r):
+    what = {"H_L2": "Hamiltonian constraint", "solution_error": "error against the exact solution"}
+    lines = [stamp(r["machine"]), "",
+             f"Convergence order of the {what.get(r['quantity'], r['quantity'])} between "
+             "consecutive resolutions (median over the run's diagnostic times): "
+             + ", ".join(f"{p['order']:.2f}" for p in r["pairs"]) + ".", "",
+             "| points on x | dx | t [crossings] | H_L2 | error of alpha, gamma_ij | wall [s] |",
+             "|---|---|---|---|---|---|"]
+    for row in r["runs"]:
+        err = row["solution_error_final"]
+        lines.append(f"| {row['points']} | {row['dx']:.4g} | {row['t_final']:.0f} | "
+                     f"{row['H_L2_final']:.2e} | {err:.2e} | {row['wall_s']:.0f} |")
+    return "\n".join(lines)
+
+
+def table_bssn_robust(r):
+    lines = [stamp(r["machine"]), "", "| run | dx | t [crossings] | H_L2(t) / H_L2(0) | "
+             "H_L2(t) / H_L2(t/2) | stable |", "|---|---|---|---|---|---|"]
+    for row in r["runs"]:
+        lines.append(f"| {row['run']} | {row['dx']:.4g} | {row['t_final']:.0f} | "
+                     f"{row['hamiltonian_growth']:.3g} | {row['late_growth']:.3g} | "
+                     f"{'yes' if row['stable'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def table_bssn_puncture(r):
+    return "\n".join([stamp(r["machine"]), "",
+                      "| t [M] | stable | min lapse (final) | H_L2 (r > 2 M) at 0 / end | "
+                      "H_L2(t) / H_L2(t/2) | ADM mass at 0 / end | wall [s] |",
+                      "|---|---|---|---|---|---|---|",
+                      f"| {r['t_final_M']:.1f} | {'yes' if r['stable'] else 'no'} | "
+                      f"{r['min_lapse']:.4f} | {r['H_L2_initial']:.2e} / {r['H_L2_final']:.2e} | "
+                      f"{r['late_growth']:.3f} | {r['adm_mass_initial']:.4f} / "
+                      f"{r['adm_mass_final']:.4f} | {r['wall_s']:.0f} |"])
+
+
+def table_bench_bssn(r):
+    s, p = r["summary"], r["puncture_mesh"]
+    lines = [stamp(r["machine"]), "",
+             f"Nanoseconds per interior grid point, one 64^3 level, {s['fd_order']}th-order "
+             "differences, 1+log and Gamma driver with advection, Kreiss-Oliger on.", "",
+             "| threads | RHS | 1st derivatives + advection | 2nd derivatives | geometry (Ricci) | "
+             "evolution | dissipation | RK4 step |", "|---|---|---|---|---|---|---|---|"]
+    for t, row in r["threads"].items():
+        q = row["ns_per_point_pass"]
+        lines.append(f"| {t} | {row['ns_per_point_rhs']:.0f} | {q['first_derivatives']:.0f} | "
+                     f"{q['second_derivatives']:.0f} | {q['geometry']:.0f} | "
+                     f"{q['evolution']:.0f} | {q['dissipation']:.0f} | "
+                     f"{row['ns_per_point_rk4']:.0f} |")
+    lines += ["", f"Compile (fresh process to the first step): {s['compile_cold_s']:.1f} s with an "
+              f"empty numba cache, {s['compile_cached_s']:.1f} s cached. Memory: "
+              f"{s['bytes_per_point']:.0f} bytes per grid point (state, three RK buffers, "
+              "scratch). The bssn-puncture mesh (6 levels of 32^3, octant): "
+              f"{p['seconds_per_step']:.3f} s per RK4 step."]
+    return "\n".join(lines)
+
+
 TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube": table_shocktube,
           "bench_sph": table_bench_sph, "tov-cowling": table_tov_cowling,
-          "bench_cowling": table_bench_cowling}
+          "bench_cowling": table_bench_cowling, "bssn-gauge-wave": table_bssn_wave,
+          "bssn-linear-wave": table_bssn_wave, "bssn-robust": table_bssn_robust,
+          "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn}
 
 
 def _render(name, render, results):

@@ -19,6 +19,8 @@ REFERENCES = [
     ("cowling.json", "F_ref_kHz", 2.6861, 1e-4, "linear Cowling F of the star, METHOD.md 11.2"),
     ("cowling.json", "F_kHz", 2.6861, 0.02, "Cowling F from 4000 particles over 2 ms (pipeline: 16000)"),
     ("cowling.json", "H1_kHz", 4.5494, 0.03, "Cowling H1 from 4000 particles over 2 ms"),
+    ("bssn_gw.json", "convergence_order", 4.0, 0.05, "BSSN gauge wave: H converges at the FD order 4"),
+    ("bssn_bh.json", "runs.0.adm_mass_final", 1.0, 0.01, "BSSN puncture M = 1: ADM mass after 20 M"),
 ]
 # (file, key path, upper bound, what)
 TARGETS = [
@@ -33,13 +35,15 @@ TARGETS = [
     ("cowling_health.json", "baryon_number_drift", 0.0, "Cowling: baryon number drift (exact)"),
     ("cowling_health.json", "con2prim_failed", 0, "Cowling: con2prim failures"),
     ("cowling_health.json", "outside_1p1R_final", 0, "Cowling: particles beyond 1.1 R_iso at 2 ms"),
+    ("bssn_bh.json", "runs.0.late_growth", 2.0, "BSSN puncture: H_L2(20 M) / H_L2(10 M)"),
+    ("bssn_bh.json", "runs.0.min_lapse_final", 0.5, "BSSN puncture: the lapse has collapsed"),
 ]
 
 
 def lookup(outdir, fname, path):
     obj = json.loads((outdir / fname).read_text())
     for part in path.split("."):
-        obj = obj[part]
+        obj = obj[int(part)] if isinstance(obj, list) else obj[part]
     return obj
 
 

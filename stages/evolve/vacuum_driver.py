@@ -46,6 +46,9 @@ def _check_scene(scene, layout):
     if (data in vacuum_data.PERIODIC) != periodic:
         want = "periodic" if data in vacuum_data.PERIODIC else "radiative"
         raise UserInputError(f"vacuum data '{data}' needs bssn.boundary = '{want}'")
+    if data in ("linear_wave", "gauge_wave") and scene["vacuum"]["amplitude"] >= 1.0:
+        raise UserInputError(f"a {data.replace('_', ' ')} needs vacuum.amplitude < 1 (the metric "
+                             f"must stay positive definite), not {scene['vacuum']['amplitude']:g}")
     if data == "puncture":
         if scene["vacuum"]["mass"] >= layout.outer / 4:
             raise UserInputError(f"a puncture of mass {scene['vacuum']['mass']:g} does not fit an "
@@ -58,7 +61,6 @@ class VacuumRun:
     def __init__(self, scene, u, outdir, t=0.0, step=0, rows=None, progress=None):
         self.scene = scene
         self.layout = MeshLayout.from_scene(scene["grid"])
-        _check_scene(scene, self.layout)
         self.system = BSSNEvolution(self.layout, bssn_params(scene))
         self.vacuum = scene["vacuum"]
         self.kind = self.vacuum["data"]

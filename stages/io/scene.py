@@ -163,7 +163,9 @@ SCHEMA = {
         "checkpoint_every": Key("time", 0.1, "time between checkpoints", check=_gt(0)),
         "diagnostics": Key("list[str]",
                            ("energy", "momentum", "baryon_number", "con2prim", "dissipation"),
-                           "time series to compute; others are not computed at all",
+                           "time series of particle scenes to compute; others are not "
+                           "computed at all (a vacuum bssn scene always records its constraint "
+                           "norms, minimum lapse and ADM mass or error)",
                            choices=("energy", "momentum", "baryon_number", "con2prim",
                                     "dissipation", "central_density", "surface", "constraints")),
     }),
@@ -320,8 +322,10 @@ def _presence_ok(name, table, present, scene):
     needed = value in values
     if needed and not present and table.optional:
         return False
+    required = [k for k, spec in table.keys.items() if spec.default is REQUIRED]
+    if needed and not present and not required:
+        return True  # every key has a default: an absent table means all defaults
     if needed and not present:
-        required = [k for k, spec in table.keys.items() if spec.default is REQUIRED]
         raise UserInputError(f"[{name}] is required when {ref} = {value!r}; "
                              f"add it with {_listing(required, quote=False)}")
     if present and not needed:
@@ -406,7 +410,7 @@ def describe_schema():
         for leaf, key in table.keys.items():
             facts = [key.kind, "required" if key.default is REQUIRED else
                      f"default {_toml_value(key.default)}"]
-            facts += [f"one of {'|'.join(key.choices)}"] if key.choices else []
+            facts += [f"one of {'|'.join(map(str, key.choices))}"] if key.choices else []
             facts += [key.check.text] if key.check else []
             lines.append(f"  {leaf} ({', '.join(facts)}): {key.doc}")
         blocks.append("\n".join(lines))

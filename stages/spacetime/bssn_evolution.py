@@ -157,28 +157,28 @@ class BSSNEvolution:
     def step(self, u, dt, sources=None):
         """u advanced by dt (a new array; u is untouched)."""
         k, stage, acc = self._buffers(u)
-        flat = [a.reshape(-1) for a in (u, k, stage, acc)]
+        uf, kf, sf, af = (a.reshape(-1) for a in (u, k, stage, acc))  # flat views
         if self.params.integrator == "rk4":
             np.copyto(acc, u)
             src = u
             for weight, reach in ((1 / 6, 0.5), (1 / 3, 0.5), (1 / 3, 1.0), (1 / 6, 0.0)):
                 self.rhs(src, k, sources)
                 # acc collects the weighted slopes; stage is the next one's state u + reach dt k
-                _rk4_update(flat[0], flat[1], flat[3], flat[2], weight * dt, reach * dt)
+                _rk4_update(uf, kf, af, sf, weight * dt, reach * dt)
                 if reach:
                     self.finish_substep(stage)
                     src = stage
             new = acc.copy()
         else:  # SSP-RK3, Shu & Osher 1988
             self.rhs(u, k, sources)
-            _ssp_update(flat[0], flat[0], flat[1], 0.0, 1.0, dt, flat[2])
+            _ssp_update(uf, uf, kf, 0.0, 1.0, dt, sf)
             self.finish_substep(stage)
             self.rhs(stage, k, sources)
-            _ssp_update(flat[0], flat[2], flat[1], 0.75, 0.25, dt, flat[2])
+            _ssp_update(uf, sf, kf, 0.75, 0.25, dt, sf)
             self.finish_substep(stage)
             self.rhs(stage, k, sources)
             new = np.empty_like(u)
-            _ssp_update(flat[0], flat[2], flat[1], 1.0 / 3.0, 2.0 / 3.0, dt, new.reshape(-1))
+            _ssp_update(uf, sf, kf, 1.0 / 3.0, 2.0 / 3.0, dt, new.reshape(-1))
         for level in range(self.layout.levels - 1, 0, -1):
             restrict(new, self.layout, level)
         self.finish_substep(new)

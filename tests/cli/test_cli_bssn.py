@@ -1,0 +1,110 @@
+"""Vacuum bssn scenes from the command line: outputs, convergence, restarts, failures, refusals."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+from sphincs_cli import analyze, evolve
+from stages.errors import SimulationError
+from stages.evolve.vacuum_driver import VacuumRun
+from stages.io.grid_file import read_grid
+from stages.io.scene import load_scene
+
+GAUGE = "pipelines/scenes/bssn-gauge-wave.toml"
+PUNCTURE = "pipelines/scenes/bssn-puncture.toml"
+SMALL_PUNCTURE = ["grid.levels=3", "grid.points_per_level=16", "grid.outer_boundary=16.0",
+                  "vacuum.mass_radius=6.0", "output.diagnostics_every=0"]
+
+
+def invoke(cli, args):
+    return CliRunner().invoke(cli.main, args, catch_exceptions=False)
+
+
+def test_gauge_wave_outputs_and_convergence(tmp_path):
+    runs = []
+    for n in (12, 24, 48):
+        out = tmp_path / f"run_{n}"
+        r = invoke(evolve, [GAUGE, f"grid.points_per_level={n}", "vacuum.amplitude=0.1",
+                            "scene.t_end=0.125", "output.snapshot_every=0.125",
+                            "output.diagnostics_every=0.025", "--out", str(out)])
+        assert r.exit_code == 0, r.output
+        runs.append(str(out))
+    # snapshots are grid files xarray opens per level, with coordinates and the constraint
+    with xr.open_dataset(tmp_path / "run_12" / "grid_000000.nc", group="level_00") as ds:
+        assert {"W", "alpha", "H"} <= set(ds) and ds["x"].attrs["units"].startswith("Msun")
+        assert ds["alpha"].shape == (20, 12, 12)
+    with xr.open_dataset(tmp_path / "run_12" / "diagnostics.nc") as ds:
+        assert {"H_L2", "M_L2", "G_L2", "min_lapse", "solution_error"} <= set(ds)
+        assert ds["time"].values[-1] == pytest.approx(0.125)
+    r = invoke(analyze, ["constraints", *runs, "--json", "--plot", str(tmp_path / "c.png")])
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout)
+    assert rep["convergence_order"] > 3.6
+    assert rep["convergence"]["solution_error"]["convergence_order"] > 3.6
+    assert all(run["stable"] for run in rep["runs"]) and (tmp_path / "c.png").stat().st_size > 0
+
+
+def test_restart_continues_exactly(tmp_path):
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    base = [PUNCTURE, *SMALL_PUNCTURE, "output.checkpoint_every=0.5", "output.snapshot_every=1.0"]
+    assert invoke(evolve, [*base, "scene.t_end=1.0", "--out", str(straight)]).exit_code == 0
+    assert invoke(evolve, [*base, "scene.t_end=0.5", "--out", str(split)]).exit_code == 0
+    r = invoke(evolve, [*base, "scene.t_end=1.0", "--out", str(split), "--restart"])
+    assert r.exit_code == 0, r.output
+    a, b = (read_grid(d / "checkpoint.nc") for d in (straight, split))
+    assert a[3]["time"] == b[3]["time"] and np.array_equal(a[2], b[2])
+    with xr.open_dataset(straight / "diagnostics.nc") as da, \
+            xr.open_dataset(split / "diagnostics.nc") as db:
+        assert np.array_equal(da["time"].values, db["time"].values)
+        assert np.allclose(da["H_L2"].values, db["H_L2"].values, rtol=1e-12, atol=0)
+        assert abs(da["adm_mass"].values[-1] - 1.0) < 0.03
+
+
+def test_a_failing_step_stops_with_a_finite_checkpoint(tmp_path):
+    scene = load_scene(PUNCTURE, [*SMALL_PUNCTURE, "scene.t_end=1.0"])
+    run = VacuumRun.from_scene(scene, tmp_path)
+    rhs, calls = run.system.rhs, []
+
+    def broken(u, out, sources=None):
+        calls.append(1)
+        rhs(u, out, sources)
+        if len(calls) > 8:  # the third step goes wrong
+            out[0, 7, 5, 5, 5] = np.nan
+        return out
+
+    run.system.rhs = broken
+    with pytest.raises(SimulationError, match=r"non-finite at t = .*\(step 3,"):
+        run.run()
+    _, _, data, attrs = read_grid(tmp_path / "checkpoint.nc")  # read_grid refuses NaN
+    assert int(attrs["step"]) == 2 and np.all(np.isfinite(data))
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["grid.levels=2", "grid.points_per_level=18"], "multiple of 4"),
+    (["bssn.courant=1.5"], "cannot be stable"),
+    (["bssn.slicing=maximal"], "bssn.slicing must be one of"),
+    (["grid.levels=2", "grid.points_per_level=48", "grid.transverse_points=0"],
+     "periodic box has one level"),
+    (["bssn.boundary=radiative", "grid.transverse_points=0"], "needs bssn.boundary = 'periodic'"),
+    (["vacuum.amplitude=1.5"], "amplitude < 1"),
+])
+def test_bad_input_is_one_sentence(tmp_path, overrides, message):
+    r = invoke(evolve, [GAUGE, *overrides, "--out", str(tmp_path / "r")])
+    assert r.exit_code == 2 and message in r.output, r.output
+    assert len(r.output.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()
+
+
+def test_vacuum_refuses_initial_data_and_coupled_bssn_is_not_offered(tmp_path):
+    r = invoke(evolve, [GAUGE, "--initial", "x.h5", "--out", str(tmp_path / "r")])
+    assert r.exit_code == 2 and "drop --initial" in r.output
+    text = open(GAUGE).read()
+    scene = tmp_path / "coupled.toml"
+    scene.write_text(text[: text.index("[vacuum]")] + text[text.index("[output]"):])
+    r = invoke(evolve, [str(scene), "--out", str(tmp_path / "r")])
+    assert r.exit_code == 2 and "add a [vacuum] table" in r.output
+    r = invoke(analyze, ["constraints", str(tmp_path)])
+    assert r.exit_code == 2 and "no diagnostics.nc" in r.output
