@@ -37,7 +37,7 @@ demo-bssn:
 	sphincs-evolve scenes/bssn-gauge-wave.toml scene.t_end=2 --out $(OUT)/demo/gw_50 --force
 	sphincs-evolve scenes/bssn-gauge-wave.toml scene.t_end=2 grid.points_per_level=100 --out $(OUT)/demo/gw_100 --force
 	sphincs-analyze constraints $(OUT)/demo/gw_50 $(OUT)/demo/gw_100 --json --plot $(OUT)/demo/bssn_gauge_wave.png > $(OUT)/demo/bssn_gw.json
-	sphincs-evolve scenes/bssn-puncture.toml scene.t_end=20 grid.levels=5 grid.points_per_level=24 grid.outer_boundary=48 vacuum.mass_radius=20 --out $(OUT)/demo/bh --force
+	sphincs-evolve scenes/bssn-puncture.toml scene.t_end=20 grid.levels=5 grid.points_per_level=24 grid.outer_boundary=48 vacuum.mass_radius=40 --out $(OUT)/demo/bh --force
 	sphincs-analyze constraints $(OUT)/demo/bh --json --plot $(OUT)/demo/bssn_puncture.png > $(OUT)/demo/bssn_bh.json
 
 tov-star:
@@ -123,28 +123,31 @@ stress:
 	python scripts/stress_summary.py $(OUT)/stress
 
 # BSSN "apples with apples" tests (Alcubierre et al. 2004) and a puncture. Each ends with one
-# JSON object. Waves: resolutions rho (points 50 rho on x in [-0.5, 0.5]), 10 crossing times.
-BSSN_RHO ?= 1 2 4
+# JSON object. Waves: points on x in [-0.5, 0.5] (AwA's resolution rho is points / 50),
+# 10 crossing times.
+GAUGE_POINTS ?= 50 100 200
+# the linear wave's error (A = 1e-8) meets the round-off floor (~5e-15 per crossing) at 200
+LINEAR_POINTS ?= 24 48 96
 define bssn_waves
 	@mkdir -p $(OUT)/$(1)
-	for rho in $(BSSN_RHO); do \
-	  /usr/bin/env time -f %e -o $(OUT)/$(1)/wall_$$rho.txt \
-	    sphincs-evolve scenes/$(1).toml grid.points_per_level=$$((50 * rho)) \
-	      --out $(OUT)/$(1)/run_$$rho --force || exit 1; \
+	for n in $(3); do \
+	  /usr/bin/env time -f %e -o $(OUT)/$(1)/wall_$$n.txt \
+	    sphincs-evolve scenes/$(1).toml grid.points_per_level=$$n \
+	      --out $(OUT)/$(1)/run_$$n --force || exit 1; \
 	done
-	sphincs-analyze constraints $(foreach r,$(BSSN_RHO),$(OUT)/$(1)/run_$(r)) --json \
+	sphincs-analyze constraints $(foreach n,$(3),$(OUT)/$(1)/run_$(n)) --json \
 	  --plot $(OUT)/$(1)/constraints.png > $(OUT)/$(1)/constraints.json
 	python scripts/bssn_summary.py wave results/$(1).json $(OUT)/$(1)/constraints.json $(2) \
-	  $(foreach r,$(BSSN_RHO),$(OUT)/$(1)/wall_$(r).txt)
+	  $(foreach n,$(3),$(OUT)/$(1)/wall_$(n).txt)
 endef
 
 # the Hamiltonian constraint converges (the data satisfy the constraints exactly)
 bssn-gauge-wave:
-	$(call bssn_waves,bssn-gauge-wave,H_L2)
+	$(call bssn_waves,bssn-gauge-wave,H_L2,$(GAUGE_POINTS))
 
 # the Hamiltonian constraint is O(A^2) = round-off: the error against the exact solution converges
 bssn-linear-wave:
-	$(call bssn_waves,bssn-linear-wave,solution_error)
+	$(call bssn_waves,bssn-linear-wave,solution_error,$(LINEAR_POINTS))
 
 # Noise on Minkowski: the production gauge at rho = 1 (100 crossing times) and rho = 2 (50),
 # and without dissipation; AwA's harmonic gauge without dissipation (weakly hyperbolic:

@@ -37,7 +37,6 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
     """
     from stages.errors import UserInputError
     from stages.evolve.driver import Run
-    from stages.evolve.sr_system import SimulationError
     from stages.io.scene import check_scene, load_scene
 
     if check_config:
@@ -76,19 +75,11 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
         for old in [*out.glob("snap_*.h5"), ckpt, out / "diagnostics.nc", out / "star.h5",
                     out / "spacetime.nc"]:
             old.unlink(missing_ok=True)  # --force: no snapshot of an earlier run may remain
-    try:
-        state = run.run()
-    except SimulationError as err:
-        progress.done()
-        click.echo(f"sphincs-evolve: stopped: {err}; the last good state is in {ckpt}", err=True)
-        sys.exit(3)
-    progress.done()
-    click.echo(f"reached t = {state.t:.6g} after {state.step} steps in {run.wall:.1f} s; "
-               f"run directory {out}")
+    _run_to_end(run, ckpt, out, progress, lambda: (run.state.t, run.state.step))
 
 
 def _evolve_vacuum(scene, initial, out, restart, force, progress, report):
-    from stages.errors import SimulationError, UserInputError
+    from stages.errors import UserInputError
     from stages.evolve.vacuum_driver import VacuumRun
 
     if initial is not None:
@@ -106,6 +97,13 @@ def _evolve_vacuum(scene, initial, out, restart, force, progress, report):
         run = VacuumRun.from_scene(scene, out, progress=report)
         for old in [*out.glob("grid_*.nc"), ckpt, out / "diagnostics.nc"]:
             old.unlink(missing_ok=True)
+    _run_to_end(run, ckpt, out, progress, lambda: (run.t, run.step_count))
+
+
+def _run_to_end(run, ckpt, out, progress, position):
+    """Run to the scene's end; a failure stops with exit 3 and the checkpoint's name."""
+    from stages.errors import SimulationError
+
     try:
         run.run()
     except SimulationError as err:
@@ -113,5 +111,5 @@ def _evolve_vacuum(scene, initial, out, restart, force, progress, report):
         click.echo(f"sphincs-evolve: stopped: {err}; the last good state is in {ckpt}", err=True)
         sys.exit(3)
     progress.done()
-    click.echo(f"reached t = {run.t:.6g} after {run.step_count} steps in {run.wall:.1f} s; "
-               f"run directory {out}")
+    t, steps = position()
+    click.echo(f"reached t = {t:.6g} after {steps} steps in {run.wall:.1f} s; run directory {out}")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
-from machine import machine_info, write_json_atomic
+from machine import machine_info, median_time, write_json_atomic
 
 from stages.spacetime import bssn_rhs, fd
 from stages.spacetime import vacuum_data as vd
@@ -29,13 +29,8 @@ GAUGE = {"eta": 2.0, "advect_lapse": True, "advect_shift": True}
 PUNCTURE = {"amplitude": 0.0, "mass": 1.0, "lapse": "precollapsed", "seed": 1}
 
 
-def _median(fn, repeats=5):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+def _median(fn):
+    return median_time(fn, repeats=5)
 
 
 def level_64(fd_order):

@@ -20,7 +20,7 @@ REFERENCES = [
     ("cowling.json", "F_kHz", 2.6861, 0.02, "Cowling F from 4000 particles over 2 ms (pipeline: 16000)"),
     ("cowling.json", "H1_kHz", 4.5494, 0.03, "Cowling H1 from 4000 particles over 2 ms"),
     ("bssn_gw.json", "convergence_order", 4.0, 0.05, "BSSN gauge wave: H converges at the FD order 4"),
-    ("bssn_bh.json", "runs.0.adm_mass_final", 1.0, 0.01, "BSSN puncture M = 1: ADM mass after 20 M"),
+    ("bssn_bh.json", "runs.0.adm_mass_final", 1.0, 0.01, "BSSN puncture M = 1: ADM mass at r = 40 after 20 M"),
 ]
 # (file, key path, upper bound, what)
 TARGETS = [

@@ -5,8 +5,9 @@ against time from diagnostics.nc, with
   hamiltonian_growth = H_L2(t_final) / H_L2(0),
   late_growth        = H_L2(t_final) / H_L2(t_final / 2)   (a settled run keeps this near 1),
   stable             = the run reached the scene's t_end, every recorded value is finite, the
-                       lapse stayed positive and late_growth < 2 (an exponentially growing mode
-                       doubles long before a run ends; the settling of a gauge does not).
+                       lapse stayed positive and late_growth < 3: growth linear in time gives
+                       exactly 2 (a weakly hyperbolic gauge driven by noise), an exponentially
+                       growing mode far more by the end of a run; a settling gauge gives ~1.
 Several runs of one scene at resolutions dx_a > dx_b: at every diagnostic time of the coarser
 run (the finer run interpolated to it) the order p = ln(q_a / q_b) / ln(dx_a / dx_b) of a
 quantity that vanishes in the continuum (H_L2, M_L2, the error against an exact solution);
@@ -71,7 +72,7 @@ def run_report(run_dir):
             rep[f"{key}_initial"] = float(ds[key].values[0])
             rep[f"{key}_final"] = float(ds[key].values[-1])
     rep["stable"] = bool(rep["reached_end"] and rep["finite"] and rep["min_lapse_min"] > 0
-                         and rep["late_growth"] < 2.0)
+                         and rep["late_growth"] < 3.0)
     return rep, ds
 
 
