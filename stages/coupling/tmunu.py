@@ -1,0 +1,138 @@
+"""The perfect fluid's stress-energy: per particle, mapped to the mesh, and as BSSN sources.
+
+Per particle (METHOD.md 7): with U^mu = Theta (1, v^i), v^i the coordinate velocity and
+Theta = U^0 (stages.physics.metric.theta_of_velocity),
+
+    U_0 = Theta (-alpha^2 + beta_i (beta^i + v^i)),   U_i = Theta gamma_ij (v^j + beta^j),
+    T_munu = n E U_mu U_nu + P g_munu,   E = 1 + u + P / n  (specific enthalpy),
+
+stored as the 10 components TMUNU_FIELDS (T_tt, T_tx, T_ty, T_tz, T_xx, ..., T_zz).
+On the mesh (METHOD.md 7.2): every level's points get T_munu by the LRE with MOOD order
+selection (stages.coupling.lre_mood); on a mirrored axis the particles near the plane are
+added as mirror images with each component's parity (one sign per spatial index on the axis).
+BSSN sources (METHOD.md 5.2), with n_mu = (-alpha, 0, 0, 0):
+
+    rho = alpha^-2 (T_00 - 2 beta^i T_0i + beta^i beta^j T_ij),
+    S_i = alpha^-1 (-T_0i + beta^j T_ij),          S_ij = T_ij,
+
+in the order of stages.spacetime.bssn_vars.SOURCE_FIELDS.
+"""
+
+import numba
+import numpy as np
+from numba import prange
+
+from stages.coupling import lre_mood
+from stages.physics import metric as mt
+from stages.spacetime import bssn_vars as bv
+from stages.spacetime.mesh import tensor_parity
+
+TMUNU_FIELDS = ("T_tt", "T_tx", "T_ty", "T_tz", "T_xx", "T_xy", "T_xz", "T_yy", "T_yz", "T_zz")
+PARITY = tensor_parity(TMUNU_FIELDS)  # 't' is no axis letter: only spatial indices flip
+# spatial index pairs of the six T_ij, as in bssn_vars.PAIRS
+_I = np.array([0, 0, 0, 1, 1, 2], dtype=np.int64)
+_J = np.array([0, 1, 2, 1, 2, 2], dtype=np.int64)
+
+
+@numba.njit(cache=True, parallel=True)
+def _particle_tmunu(g, v, n, u, p, out):
+    for a in prange(len(n)):
+        ga = g[a]
+        theta = mt.theta_of_velocity(ga, v[a])
+        w = np.empty(3)  # v^i + beta^i
+        for i in range(3):
+            w[i] = v[a, i] + ga[1 + i]
+        low = np.empty(4)  # U_mu
+        bl = np.empty(3)  # beta_i
+        mt.lower(ga, ga[1:4], bl)
+        low[0] = theta * (-ga[0] * ga[0] + bl[0] * w[0] + bl[1] * w[1] + bl[2] * w[2])
+        wl = np.empty(3)
+        mt.lower(ga, w, wl)
+        for i in range(3):
+            low[1 + i] = theta * wl[i]
+        enth = n[a] * (1.0 + u[a]) + p[a]  # n E
+        g00 = -ga[0] * ga[0] + bl[0] * ga[1] + bl[1] * ga[2] + bl[2] * ga[3]
+        out[a, 0] = enth * low[0] * low[0] + p[a] * g00
+        for i in range(3):
+            out[a, 1 + i] = enth * low[0] * low[1 + i] + p[a] * bl[i]
+        for q in range(6):
+            i, j = _I[q], _J[q]
+            out[a, 4 + q] = enth * low[1 + i] * low[1 + j] + p[a] * ga[4 + q]
+
+
+def particle_tmunu(g, v, n, u, p):
+    """(npart, 10) covariant T_munu of each particle from its metric row g (npart, 10),
+    coordinate velocity v (npart, 3), rest-frame density n, specific internal energy u and
+    pressure p."""
+    g, v = (np.ascontiguousarray(a, dtype=np.float64) for a in (g, v))
+    n, u, p = (np.ascontiguousarray(a, dtype=np.float64) for a in (n, u, p))
+    out = np.empty((len(n), 10))
+    _particle_tmunu(g, v, n, u, p, out)
+    return out
+
+
+def with_mirror_images(layout, pos, values, volume, h, reach=4.0):
+    """Particles plus their images across each mirror plane of the layout, for those within
+    reach * h of it (the LRE support is at most 2 mean h, twice the kernel radius of 2 h)."""
+    for d, mirrored in enumerate(layout.mirrored):
+        if not mirrored:
+            continue
+        near = np.abs(pos[:, d]) < reach * h
+        img = pos[near].copy()
+        img[:, d] *= -1.0
+        pos = np.concatenate([pos, img])
+        values = np.concatenate([values, values[near] * PARITY[:, d]])
+        volume = np.concatenate([volume, volume[near]])
+        h = np.concatenate([h, h[near]])
+    return pos, values, volume, h
+
+
+def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4):
+    """(levels, 10, nx, ny, nz) T_munu on every point of every level (ghosts included) and the
+    summed MOOD counters of all levels."""
+    pos, vals, vol, hh = with_mirror_images(layout, np.asarray(pos, dtype=np.float64),
+                                            np.asarray(tmunu, dtype=np.float64),
+                                            np.asarray(volume, dtype=np.float64),
+                                            np.asarray(h, dtype=np.float64))
+    out = layout.empty(10)
+    totals = {}
+    for level in range(layout.levels):
+        grid, _, counters = lre_mood.map_to_mesh(layout, level, pos, vals, vol, hh,
+                                                 p_max=p_max, positive=(0,))
+        out[level] = grid
+        for k, c in counters.items():
+            totals[k] = totals.get(k, 0) + c
+    return out, totals
+
+
+@numba.njit(cache=True, parallel=True)
+def _sources(T, adm, out):
+    nx, ny, nz = T.shape[1], T.shape[2], T.shape[3]
+    for i in prange(nx):
+        for j in range(ny):
+            for k in range(nz):
+                alpha = adm[0, i, j, k]
+                b0, b1, b2 = adm[1, i, j, k], adm[2, i, j, k], adm[3, i, j, k]
+                tij = np.empty((3, 3))
+                for q in range(6):
+                    tij[_I[q], _J[q]] = tij[_J[q], _I[q]] = T[4 + q, i, j, k]
+                beta = (b0, b1, b2)
+                bt = np.empty(3)  # beta^j T_ij
+                for a in range(3):
+                    bt[a] = beta[0] * tij[a, 0] + beta[1] * tij[a, 1] + beta[2] * tij[a, 2]
+                btb = beta[0] * bt[0] + beta[1] * bt[1] + beta[2] * bt[2]
+                bt0 = beta[0] * T[1, i, j, k] + beta[1] * T[2, i, j, k] + beta[2] * T[3, i, j, k]
+                out[bv.RHO, i, j, k] = (T[0, i, j, k] - 2.0 * bt0 + btb) / (alpha * alpha)
+                for a in range(3):
+                    out[bv.S_VEC + a, i, j, k] = (-T[1 + a, i, j, k] + bt[a]) / alpha
+                for q in range(6):
+                    out[bv.S_TEN + q, i, j, k] = T[4 + q, i, j, k]
+
+
+def bssn_sources(T, adm):
+    """(NSOURCE, ...) rho, S_i, S_ij from T_munu (10, ...) and the ADM fields (10, ...) of a
+    level (mesh.ADM_FIELDS order)."""
+    T, adm = (np.ascontiguousarray(a, dtype=np.float64) for a in (T, adm))
+    out = np.empty((bv.NSOURCE, *T.shape[1:]))
+    _sources(T, adm, out)
+    return out

@@ -1,0 +1,96 @@
+"""Stress-energy per particle, its BSSN sources, and the mapping to a mirrored mesh."""
+
+import numpy as np
+import pytest
+
+from stages.coupling import tmunu as tm
+from stages.spacetime import bssn_vars as bv
+from stages.spacetime.mesh import MeshLayout
+
+IJ = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
+
+
+def random_metric(rng, m):
+    g = np.zeros((m, 10))
+    g[:, 0] = rng.uniform(0.4, 1.2, m)
+    g[:, 1:4] = rng.uniform(-0.2, 0.2, (m, 3))
+    a = rng.uniform(-0.15, 0.15, (m, 3, 3))
+    gam = np.eye(3) * rng.uniform(0.8, 1.6, (m, 1, 1)) + a @ a.transpose(0, 2, 1)
+    for q, (i, j) in enumerate(IJ):
+        g[:, 4 + q] = gam[:, i, j]
+    return g, gam
+
+
+def four_metric(g, gam):
+    alpha, beta = g[0], g[1:4]
+    bl = gam @ beta
+    G = np.zeros((4, 4))
+    G[0, 0] = -alpha**2 + bl @ beta
+    G[0, 1:] = G[1:, 0] = bl
+    G[1:, 1:] = gam
+    return G
+
+
+def test_tmunu_and_sources_against_four_dimensional_algebra():
+    rng = np.random.default_rng(4)
+    m = 20
+    g, gam = random_metric(rng, m)
+    v = rng.uniform(-0.25, 0.25, (m, 3))
+    n, u, p = rng.uniform(0.1, 2, m), rng.uniform(0.01, 0.5, m), rng.uniform(0.01, 0.5, m)
+    T = tm.particle_tmunu(g, v, n, u, p)
+    src = tm.bssn_sources(T.T.reshape(10, m, 1, 1), g.T.reshape(10, m, 1, 1))[:, :, 0, 0]
+    for a in range(m):
+        G = four_metric(g[a], gam[a])
+        U = np.array([1.0, *v[a]])
+        U /= np.sqrt(-U @ G @ U)
+        Ul = G @ U
+        T4 = (n[a] * (1 + u[a]) + p[a]) * np.outer(Ul, Ul) + p[a] * G
+        want = [T4[0, 0], *T4[0, 1:], *(T4[1 + i, 1 + j] for i, j in IJ)]
+        assert np.allclose(T[a], want, rtol=1e-12, atol=1e-14)
+        alpha, beta = g[a, 0], g[a, 1:4]
+        nu = np.array([1.0, *(-beta)]) / alpha  # n^mu
+        rho = nu @ T4 @ nu
+        proj = np.eye(4)[1:] + np.outer(G[1:] @ nu, nu)  # gamma_i^mu = delta_i^mu + n_i n^mu
+        S = -proj @ T4 @ nu
+        assert src[bv.RHO, a] == pytest.approx(rho, rel=1e-11)
+        assert np.allclose(src[bv.S_VEC:bv.S_VEC + 3, a], S, rtol=1e-10, atol=1e-13)
+        assert np.allclose(src[bv.S_TEN:, a], want[4:], rtol=1e-12)
+
+
+def test_fluid_at_rest_gives_energy_density_and_isotropic_stress():
+    m = 5
+    g = np.zeros((m, 10))
+    g[:, 0] = 0.7
+    g[:, 4] = g[:, 7] = g[:, 9] = 1.3
+    n, u, p = np.full(m, 0.5), np.full(m, 0.2), np.full(m, 0.05)
+    T = tm.particle_tmunu(g, np.zeros((m, 3)), n, u, p)
+    src = tm.bssn_sources(T.T.reshape(10, m, 1, 1), g.T.reshape(10, m, 1, 1))[:, :, 0, 0]
+    assert np.allclose(src[bv.RHO], 0.5 * 1.2) and np.all(src[bv.S_VEC:bv.S_VEC + 3] == 0)
+    assert np.allclose(src[bv.S_TEN + 0], 0.05 * 1.3) and np.all(src[bv.S_TEN + 1] == 0)
+
+
+def test_mirror_ghosts_see_the_images():
+    """An octant mesh over a lattice of particles with the field v^x = 0.1 x (odd in x): on the
+    mirror ghosts below x = 0 the mapped T_tx (odd) and T_tt (even) are the parity images of
+    the interior values, which needs the image particles."""
+    lay = MeshLayout(levels=1, points=16, outer=4.0, symmetry="octant")
+    s = 0.25
+    c = (np.arange(0, 20) + 0.5) * s
+    pos = np.stack(np.meshgrid(c, c, c, indexing="ij"), -1).reshape(-1, 3)
+    m = len(pos)
+    g = np.zeros((m, 10))
+    g[:, 0] = 1.0
+    g[:, 4] = g[:, 7] = g[:, 9] = 1.0
+    v = np.zeros((m, 3))
+    v[:, 0] = 0.1 * pos[:, 0]
+    T = tm.particle_tmunu(g, v, np.ones(m), np.full(m, 0.1), np.full(m, 0.01))
+    grid, counts = tm.map_to_mesh(lay, pos, T, np.full(m, s**3), np.full(m, 1.5 * s))
+    gh = lay.ghost
+    inner = grid[0, :, gh:gh + 2, gh:-gh, gh:-gh]  # the first two interior planes in x
+    ghost = grid[0, :, gh - 1:gh - 3:-1, gh:-gh, gh:-gh]  # their mirror ghosts
+    assert np.abs(inner[0]).min() > 0.5  # matter is there
+    assert np.allclose(ghost[0], inner[0], rtol=1e-10)
+    assert np.allclose(ghost[1], -inner[1], rtol=1e-10, atol=1e-14)
+    assert np.abs(inner[1]).max() > 1e-3  # T_tx is not trivially zero
+    assert sum(v for k, v in counts.items() if k.startswith("order_") or k == "vacuum") == \
+        counts["points"]
