@@ -4,12 +4,14 @@ import numpy as np
 import pytest
 
 from stages.coupling.hermite import interpolate_fields
+from stages.coupling.tmunu import bssn_sources
 from stages.evolve.gr_sources import add_gravity
 from stages.initial_data.tov import solve_tov
 from stages.physics.eos import make_eos
+from stages.spacetime import bssn_rhs
 from stages.spacetime.frozen import FrozenSpacetime
 from stages.spacetime.mesh import ADM_FIELDS, MeshLayout, tensor_parity
-from stages.spacetime.tov_metric import tov_adm_fields
+from stages.spacetime.tov_metric import tov_adm_fields, tov_bssn, tov_tmunu
 
 
 @pytest.fixture(scope="module")
@@ -77,3 +79,25 @@ def test_sources_balance_the_pressure_gradient_of_a_static_star(star):
     scale = np.abs(dS[:, 0])
     np.testing.assert_allclose(dS[:, 0] + pressure_term, 0.0, atol=2e-5 * scale.max())
     assert np.all(dS[:, 0] < 0)  # gravity points inwards
+
+
+def test_tov_bssn_data_satisfy_the_hamiltonian_constraint_with_their_matter():
+    """The static star's BSSN data with its own T_munu as sources: H converges (order ~1.5,
+    set by the density's kink at the surface: a C^3 conformal factor), while without the
+    matter it stays at the size of 16 pi rho."""
+    star = solve_tov(make_eos("polytrope", K=100, gamma=2), 1.28e-3)
+    with_matter, vacuum = [], []
+    for n in (24, 48, 96):
+        lay = MeshLayout(levels=2, points=n, outer=20.0, symmetry="octant")
+        u, T, adm = tov_bssn(star, lay), tov_tmunu(star, lay), tov_adm_fields(star, lay)
+        g = lay.ghost
+        inner = (slice(g, -g),) * 3
+        src = bssn_sources(T[1], adm[1])
+        h_matter = bssn_rhs.constraints(u[1], lay.dx(1), 4, src)[0][inner]
+        h_vacuum = bssn_rhs.constraints(u[1], lay.dx(1), 4)[0][inner]
+        with_matter.append(np.sqrt(np.mean(h_matter**2)))
+        vacuum.append(np.sqrt(np.mean(h_vacuum**2)))
+        assert np.abs(u[1, 14:17]).max() < 1e-12  # Gt^i of a conformally flat metric
+    orders = np.log2(np.array(with_matter[:-1]) / np.array(with_matter[1:]))
+    assert np.all(orders > 1.3), with_matter
+    assert min(vacuum) > 100 * with_matter[-1]
