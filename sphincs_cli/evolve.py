@@ -36,7 +36,6 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
     mesh: noise, plane waves, a puncture; needs no --initial).
     """
     from stages.errors import UserInputError
-    from stages.evolve.driver import Run
     from stages.io.scene import check_scene, load_scene
 
     if check_config:
@@ -44,10 +43,6 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
         return
     scene = load_scene(scene_file, overrides)
     vacuum = "vacuum" in scene
-    if scene["scene"]["spacetime"] == "bssn" and not vacuum:
-        raise UserInputError("a bssn scene with particles (the coupled evolution) is not "
-                             "available in this version; add a [vacuum] table to evolve the "
-                             "metric alone")
     if grid is not None and scene["scene"]["spacetime"] != "cowling":
         raise UserInputError("--grid gives the frozen metric of a cowling scene; this scene is "
                              f"{scene['scene']['spacetime']}")
@@ -64,16 +59,16 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
     if restart:
         if not ckpt.exists():
             raise UserInputError(f"there is no checkpoint to restart from in {out}")
-        run = Run.from_checkpoint(scene, ckpt, out, progress=report)
+        run = run_class(scene).from_checkpoint(scene, ckpt, out, progress=report)
     else:
         if initial is None:
             raise UserInputError("give the initial particle file with --initial (or --restart a run)")
         if ckpt.exists() and not force:
             raise UserInputError(f"{out} already holds a run; use --restart to continue it or "
                                  f"--force to overwrite it")
-        run = Run.from_initial(scene, initial, out, progress=report, grid=grid)
+        run = run_class(scene).from_initial(scene, initial, out, progress=report, grid=grid)
         for old in [*out.glob("snap_*.h5"), ckpt, out / "diagnostics.nc", out / "star.h5",
-                    out / "spacetime.nc"]:
+                    out / "spacetime.nc", out / "metric.nc"]:
             old.unlink(missing_ok=True)  # --force: no snapshot of an earlier run may remain
     _run_to_end(run, ckpt, out, progress, lambda: (run.state.t, run.state.step))
 
@@ -113,3 +108,14 @@ def _run_to_end(run, ckpt, out, progress, position):
     progress.done()
     t, steps = position()
     click.echo(f"reached t = {t:.6g} after {steps} steps in {run.wall:.1f} s; run directory {out}")
+
+
+def run_class(scene):
+    """The particle driver of a scene: flat, frozen (Cowling) or coupled to BSSN."""
+    if scene["scene"]["spacetime"] == "bssn":
+        from stages.evolve.coupled_driver import CoupledRun
+
+        return CoupledRun
+    from stages.evolve.driver import Run
+
+    return Run

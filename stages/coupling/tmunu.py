@@ -87,13 +87,13 @@ def with_mirror_images(layout, pos, values, volume, h, reach=4.0):
     return pos, values, volume, h
 
 
-def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4):
+def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, images=True):
     """(levels, 10, nx, ny, nz) T_munu on every point of every level (ghosts included) and the
-    summed MOOD counters of all levels."""
-    pos, vals, vol, hh = with_mirror_images(layout, np.asarray(pos, dtype=np.float64),
-                                            np.asarray(tmunu, dtype=np.float64),
-                                            np.asarray(volume, dtype=np.float64),
-                                            np.asarray(h, dtype=np.float64))
+    summed MOOD counters of all levels. images: the particles fill only the mesh's kept part
+    (add their mirror images); False for a full particle set on a mirrored mesh."""
+    pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
+    if images:
+        pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
     out = layout.empty(10)
     totals = {}
     for level in range(layout.levels):

@@ -115,8 +115,7 @@ class Run:
         _check_cold_eos(scene, record["eos"], path)
         star = TOVStar.from_record(record)
         layout = MeshLayout.from_scene(scene["grid"])
-        data = tov_adm_fields(star, layout) if grid is None else _grid_for(grid, layout, record)
-        spacetime = FrozenSpacetime(layout, data)
+        spacetime = cls._spacetime_for(scene, star, layout, record, grid)
         lo = np.full(3, -layout.outer)
         run = cls(scene, None, (lo, -lo, ()), outdir, progress=progress, spacetime=spacetime,
                   star={"eos": record["eos"], "tov": record["tov"], "profile": record["profile"]})
@@ -129,6 +128,12 @@ class Run:
                                  f"grid.outer_boundary (now {layout.outer:.4g})")
         run.state = star_state(scene, star, record["particles"], run.system, run.params)
         return run
+
+    @classmethod
+    def _spacetime_for(cls, scene, star, layout, record, grid):
+        """The frozen metric of the star, from its TOV solution or a grid file."""
+        data = tov_adm_fields(star, layout) if grid is None else _grid_for(grid, layout, record)
+        return FrozenSpacetime(layout, data)
 
     @classmethod
     def from_checkpoint(cls, scene, path, outdir, progress=None):
@@ -184,14 +189,7 @@ class Run:
         # signal-speed and force criteria (METHOD.md 4), and a relativistic one: no stage may
         # change a particle's momentum or energy by more than a fraction of its energy, which
         # is what keeps states physical where the pressure jumps by many decades
-        accel = np.linalg.norm(ev0.dS, axis=1)
-        tiny = 1e-300
-        dt = self.params.courant * float(min(
-            np.min(ev0.h / np.maximum(ev0.vsig, 1e-30)),
-            np.min(np.sqrt(ev0.h / np.maximum(accel, tiny))),
-            np.min(np.abs(s.e) / np.maximum(accel, tiny)),
-            np.min(np.abs(s.e) / np.maximum(np.abs(ev0.de), tiny))))
-        dt = min(dt, t_stop - s.t)
+        dt = min(self.hydro_dt(s, ev0), t_stop - s.t)
         y1 = self._combine(s, s, 0.0, 1.0, dt, ev0)
         ev1 = self._checked(self.system.evaluate(y1, K), 1)
         y2 = self._combine(s, y1, 0.75, 0.25, dt, ev1)
@@ -203,6 +201,15 @@ class Run:
         self.rows.append(self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored))
         self.state = new
         return ev0
+
+    def hydro_dt(self, s, ev0):
+        accel = np.linalg.norm(ev0.dS, axis=1)
+        tiny = 1e-300
+        return self.params.courant * float(min(
+            np.min(ev0.h / np.maximum(ev0.vsig, 1e-30)),
+            np.min(np.sqrt(ev0.h / np.maximum(accel, tiny))),
+            np.min(np.abs(s.e) / np.maximum(accel, tiny)),
+            np.min(np.abs(s.e) / np.maximum(np.abs(ev0.de), tiny))))
 
     def _diagnostics(self, s, ev, dt, floored):
         row = {"time": s.t, "step": s.step, "dt": dt, "total_energy": float(np.sum(s.nu * s.e)),

@@ -39,19 +39,26 @@ def adm_rate(u, k):
 class EvolvingSpacetime:
     """at_particles(x) for the state (u, k) it was last given by `update`."""
 
-    def __init__(self, layout):
+    def __init__(self, layout, u):
         self.layout = layout
-        self.adm = None
-        self.rate = None
+        self.update(u)
 
     def update(self, u, k=None):
+        """Take the BSSN state u (and its right-hand side k, for the time derivatives)."""
+        self.u = u
         self.adm = np.ascontiguousarray(adm_of(u))
         self.rate = None if k is None else np.ascontiguousarray(adm_rate(u, k))
+
+    @property
+    def data(self):
+        """The ADM fields (levels, 10, ...), as a frozen spacetime holds them."""
+        return self.adm
+
+    def rate_at(self, x):
+        """(n, 10) time derivatives of the metric at the particles (update with k first)."""
+        return hermite.interpolate_fields(self.rate, self.layout, PARITY, x)[0]
 
     def at_particles(self, x):
         """(g (n,10), dg (n,3,10), dtg (n,10) or None, level (n,)); level -1: off the mesh."""
         g, dg, level = hermite.interpolate_fields(self.adm, self.layout, PARITY, x)
-        dtg = None
-        if self.rate is not None:
-            dtg = hermite.interpolate_fields(self.rate, self.layout, PARITY, x)[0]
-        return g, dg, dtg, level
+        return g, dg, None if self.rate is None else self.rate_at(x), level

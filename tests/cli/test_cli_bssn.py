@@ -98,13 +98,13 @@ def test_bad_input_is_one_sentence(tmp_path, overrides, message):
     assert not (tmp_path / "r").exists()
 
 
-def test_vacuum_refuses_initial_data_and_coupled_bssn_is_not_offered(tmp_path):
+def test_vacuum_refuses_initial_data_and_a_coupled_scene_needs_particles(tmp_path):
     r = invoke(evolve, [GAUGE, "--initial", "x.h5", "--out", str(tmp_path / "r")])
     assert r.exit_code == 2 and "drop --initial" in r.output
     text = open(GAUGE).read()
     scene = tmp_path / "coupled.toml"
     scene.write_text(text[: text.index("[vacuum]")] + text[text.index("[output]"):])
     r = invoke(evolve, [str(scene), "--out", str(tmp_path / "r")])
-    assert r.exit_code == 2 and "add a [vacuum] table" in r.output
+    assert r.exit_code == 2 and "give the initial particle file with --initial" in r.output
     r = invoke(analyze, ["constraints", str(tmp_path)])
     assert r.exit_code == 2 and "no diagnostics.nc" in r.output

@@ -68,5 +68,5 @@ def test_refusals(star, tmp_path):
                         "--out", str(tmp_path / "a")])
     assert r.exit_code == 2 and "outside the mesh" in r.output
     r = invoke(evolve, [SCENE, *SMALL, "scene.spacetime=bssn", "--initial", str(star),
-                        "--out", str(tmp_path / "a")])
-    assert r.exit_code == 2 and "not available" in r.output
+                        "--out", str(tmp_path / "a"), "--restart"])
+    assert r.exit_code == 2 and "no checkpoint to restart from" in r.output

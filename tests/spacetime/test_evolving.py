@@ -39,7 +39,7 @@ def test_a_static_star_seen_through_its_bssn_state():
         adm, T = tov_adm_fields(star, lay), tov_tmunu(star, lay)
         src = np.stack([bssn_sources(T[level], adm[level]) for level in range(lay.levels)])
         k = system.rhs(u, np.zeros_like(u), src)
-        space = EvolvingSpacetime(lay)
+        space = EvolvingSpacetime(lay, u)
         space.update(u, k)
         g, dg, dtg, level = space.at_particles(x)
         g0, dg0, _, level0 = FrozenSpacetime(lay, adm).at_particles(x)

@@ -1,0 +1,145 @@
+"""The coupled evolution of a bssn scene with particles: one loop, one time step (METHOD.md 4).
+
+The state is the particles (x^i, S_i, e_hat) and the BSSN variables of every level, advanced
+together by SSP-RK3 with dt = min(hydro criteria of the particle driver, courant dx_finest).
+Each stage evaluation (METHOD.md 4):
+  1. the metric of the stage's BSSN state at the particles (quintic Hermite), con2prim;
+  2. T_munu of every particle, mapped to every level by LRE-MOOD (stages.coupling.tmunu),
+     and the BSSN sources rho, S_i, S_ij with that level's metric;
+  3. the BSSN right-hand side with those sources; its d_t of alpha, beta, gamma_ij at the
+     particles give the energy equation's source Lambda;
+  4. the SPH right-hand side.
+After each stage the BSSN state gets its algebraic constraints and ghosts, after the step the
+restriction (stages.spacetime.bssn_evolution). Initial metric: the star's TOV solution as BSSN
+variables (K_ij = 0, beta = 0). The run directory adds metric.nc (the BSSN state at the last
+checkpoint; a restart continues from it and checkpoint.h5) to the particle driver's files, and
+the diagnostics add the constraint norms and the minimum lapse on the mesh.
+"""
+
+import numpy as np
+
+from stages.coupling.tmunu import bssn_sources, map_to_mesh, particle_tmunu
+from stages.errors import SimulationError, UserInputError
+from stages.evolve.driver import Run
+from stages.evolve.vacuum_driver import bssn_params
+from stages.io.grid_file import write_grid
+from stages.io.scene import dump_scene
+from stages.spacetime import bssn_diagnostics as bd
+from stages.spacetime import bssn_vars as bv
+from stages.spacetime.bssn_evolution import BSSNEvolution
+from stages.spacetime.evolving import EvolvingSpacetime
+from stages.spacetime.refinement import restrict
+from stages.spacetime.tov_metric import tov_bssn
+
+
+class CoupledRun(Run):
+    def __init__(self, scene, state, box, outdir, rows=None, progress=None, problem=None,
+                 spacetime=None, star=None):
+        super().__init__(scene, state, box, outdir, rows=rows, progress=progress,
+                         problem=problem, spacetime=spacetime, star=star)
+        self.layout = spacetime.layout
+        self.bssn = BSSNEvolution(self.layout, bssn_params(scene))
+        self.weights = bd.composite_weights(self.layout)
+        self.mapping = {}  # MOOD counters summed over the run
+        self._sources0 = None
+
+    @property
+    def u(self):
+        return self.spacetime.u
+
+    @classmethod
+    def _spacetime_for(cls, scene, star, layout, record, grid):
+        if grid is not None:
+            raise UserInputError("--grid gives the frozen metric of a cowling scene; a bssn "
+                                 "scene starts from the star's TOV solution")
+        params = bssn_params(scene)
+        u = tov_bssn(star, layout, params.fd_order)
+        BSSNEvolution(layout, params).finish_substep(u)
+        return EvolvingSpacetime(layout, u)
+
+    # --- one stage ------------------------------------------------------------------------
+    def _matter(self, ev, s):
+        """(levels, NSOURCE, ...) BSSN sources from the particles of an evaluation."""
+        T = particle_tmunu(ev.metric.g, ev.v, ev.n, ev.u, ev.p)
+        grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, images=False)
+        for k, c in counts.items():
+            self.mapping[k] = self.mapping.get(k, 0) + c
+        adm = self.spacetime.adm
+        return np.stack([bssn_sources(grid[level], adm[level])
+                         for level in range(self.layout.levels)])
+
+    def _complete(self, ev, s, K, stage):
+        """Steps 2-4 of the module doc for an evaluation whose primitives are known."""
+        self._checked_primitives(ev, stage)
+        src = self._matter(ev, s)
+        k = self.bssn.rhs(self.u, np.zeros_like(self.u), src)
+        self.spacetime.update(self.u, k)
+        ev.metric.dtg = self.spacetime.rate_at(s.x)
+        ev = self._checked(self.system.derivatives(ev, K), stage)
+        return ev, k, src
+
+    def _checked_primitives(self, ev, stage):
+        if ev.failed:
+            self._checked(ev, stage)
+
+    def _stage(self, s, u, K, stage):
+        self.spacetime.update(u)
+        ev = self.system.primitives(s)
+        return self._complete(ev, s, K, stage)[:2]
+
+    def _grid_combine(self, a, b, wa, wb, dt, k):
+        out = wa * a + wb * (b + dt * k)
+        self.bssn.finish_substep(out)
+        return out
+
+    def step(self, t_stop):
+        u = self.u
+        try:
+            return self._step(t_stop, u)
+        except SimulationError:
+            self.spacetime.update(u)  # the checkpoint takes the step's initial metric
+            raise
+
+    def _step(self, t_stop, u):
+        s = self.state
+        ev0 = self.system.primitives(s)
+        self._checked_primitives(ev0, 0)
+        K, s_now = self.system.steer(s, ev0, s.dt_prev)
+        ev0, k0, self._sources0 = self._complete(ev0, s, K, 0)
+        dt = min(self.hydro_dt(s, ev0), self.bssn.dt, t_stop - s.t)
+        y1 = self._combine(s, s, 0.0, 1.0, dt, ev0)
+        u1 = self._grid_combine(u, u, 0.0, 1.0, dt, k0)
+        ev1, k1 = self._stage(y1, u1, K, 1)
+        y2 = self._combine(s, y1, 0.75, 0.25, dt, ev1)
+        u2 = self._grid_combine(u, u1, 0.75, 0.25, dt, k1)
+        ev2, k2 = self._stage(y2, u2, K, 2)
+        new = self._combine(s, y2, 1.0 / 3.0, 2.0 / 3.0, dt, ev2)
+        u_new = (1.0 / 3.0) * u + (2.0 / 3.0) * (u2 + dt * k2)
+        for level in range(self.layout.levels - 1, 0, -1):
+            restrict(u_new, self.layout, level)
+        self.bssn.finish_substep(u_new)
+        if not np.all(np.isfinite(u_new)):
+            raise SimulationError(f"the metric became non-finite at t = {s.t + dt:.6g} "
+                                  f"(step {s.step + 1})")
+        new.t, new.step, new.s_prev, new.dt_prev, new.K = s.t + dt, s.step + 1, s_now, dt, K
+        row = self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored)
+        row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
+                                   self._sources0)
+        row["min_lapse_mesh"] = bd.min_lapse(u, self.layout)
+        self.rows.append(row)
+        self.state = new
+        self.spacetime.update(u_new)
+        return ev0
+
+    # --- output -------------------------------------------------------------------------
+    def write_checkpoint(self, state=None):
+        super().write_checkpoint(state)
+        s = state or self.state
+        write_grid(self.out / "metric.nc", self.layout, bv.BSSN_FIELDS, self.u,
+                   {"kind": "checkpoint", "time": s.t, "step": s.step,
+                    "scene": dump_scene(self.scene)})
+
+    @classmethod
+    def from_checkpoint(cls, scene, path, outdir, progress=None):
+        raise UserInputError("restarting a coupled bssn run is not available in this version")
+

@@ -1,0 +1,57 @@
+"""The coupled particle-BSSN loop on a small star: it runs, stays near equilibrium, refuses."""
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from sphincs_cli import evolve
+from sphincs_cli import id as id_cli
+from stages.evolve.coupled_driver import CoupledRun
+from stages.io.scene import load_scene
+from stages.io.star_file import read_star
+
+SCENE = "pipelines/scenes/tov-dynamic.toml"
+SMALL = ["grid.points_per_level=16", "hydro.neighbours=40", "scene.t_end=2.0",
+         "output.snapshot_every=2.0", "output.checkpoint_every=2.0"]
+
+
+@pytest.fixture(scope="module")
+def star(tmp_path_factory):
+    path = tmp_path_factory.mktemp("star") / "star.h5"
+    r = CliRunner().invoke(id_cli.main, ["tov", "--eos", "polytrope", "--K", "100", "--gamma",
+                                         "2", "--rho-c", "1.28e-3", "--particles", "400",
+                                         "--neighbours", "40", "-o", str(path)])
+    assert r.exit_code == 0, r.output
+    return path
+
+
+def test_coupled_steps_keep_the_star_near_equilibrium(star, tmp_path):
+    scene = load_scene(SCENE, SMALL)
+    run = CoupledRun.from_initial(scene, star, tmp_path)
+    alpha_c = read_star(star)["profile"]["alpha"][0]
+    run.run()
+    rows = run.rows
+    assert len(rows) >= 3 and all(np.isfinite(list(r.values())).all() for r in rows)
+    rho = np.array([r["central_density"] for r in rows])
+    assert np.abs(rho / rho[0] - 1).max() < 0.01
+    H = np.array([r["H_L2"] for r in rows])
+    assert H.max() < 1.5 * H[0]
+    lapse = np.array([r["min_lapse_mesh"] for r in rows])
+    assert np.abs(lapse / lapse[0] - 1).max() < 1e-3
+    assert abs(lapse[0] / alpha_c - 1) < 0.02  # the mesh point nearest the centre
+    counts = run.mapping
+    assert counts["vacuum"] + sum(counts[f"order_{p}"] for p in range(5)) == counts["points"]
+    assert counts["order_4"] > 0 and counts["vacuum"] > 0
+    assert (tmp_path / "metric.nc").exists() and (tmp_path / "checkpoint.h5").exists()
+
+
+def test_coupled_cli_runs_and_refuses_what_it_cannot_do(star, tmp_path):
+    out = tmp_path / "run"
+    r = CliRunner().invoke(evolve.main, [SCENE, *SMALL, "scene.t_end=0.5", "--initial",
+                                         str(star), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(evolve.main, [SCENE, *SMALL, "--out", str(out), "--restart"])
+    assert r.exit_code == 2 and "not available" in r.output
+    r = CliRunner().invoke(evolve.main, [SCENE, *SMALL, "--initial", str(star), "--out",
+                                         str(tmp_path / "b"), "--grid", "x.nc"])
+    assert r.exit_code == 2
