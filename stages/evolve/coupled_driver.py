@@ -12,8 +12,9 @@ Each stage evaluation (METHOD.md 4):
 After each stage the BSSN state gets its algebraic constraints and ghosts, after the step the
 restriction (stages.spacetime.bssn_evolution). Initial metric: the star's TOV solution as BSSN
 variables (K_ij = 0, beta = 0). The run directory adds metric.nc (the BSSN state at the last
-checkpoint; a restart continues from it and checkpoint.h5) to the particle driver's files, and
-the diagnostics add the constraint norms and the minimum lapse on the mesh.
+checkpoint, written right after checkpoint.h5 and with its time; a restart continues from the
+pair) to the particle driver's files, and the diagnostics add the constraint norms and the
+minimum lapse on the mesh.
 """
 
 import numpy as np
@@ -22,7 +23,7 @@ from stages.coupling.tmunu import bssn_sources, map_to_mesh, particle_tmunu
 from stages.errors import SimulationError, UserInputError
 from stages.evolve.driver import Run
 from stages.evolve.vacuum_driver import bssn_params
-from stages.io.grid_file import write_grid
+from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
@@ -140,6 +141,14 @@ class CoupledRun(Run):
                     "scene": dump_scene(self.scene)})
 
     @classmethod
-    def from_checkpoint(cls, scene, path, outdir, progress=None):
-        raise UserInputError("restarting a coupled bssn run is not available in this version")
+    def _spacetime_at_checkpoint(cls, outdir, t):
+        """The BSSN state written with the particle checkpoint (same time, or refused)."""
+        path = outdir / "metric.nc"
+        if not path.exists():
+            raise UserInputError(f"{outdir} holds no metric.nc to restart the metric from")
+        layout, fields, u, attrs = read_grid(path)
+        if tuple(fields) != bv.BSSN_FIELDS or float(attrs.get("time", -1.0)) != t:
+            raise UserInputError(f"{path} does not hold the BSSN state of the particle "
+                                 f"checkpoint at t = {t:.6g}; the run cannot be restarted")
+        return EvolvingSpacetime(layout, np.ascontiguousarray(u))
 

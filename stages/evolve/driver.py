@@ -136,6 +136,12 @@ class Run:
         return FrozenSpacetime(layout, data)
 
     @classmethod
+    def _spacetime_at_checkpoint(cls, outdir, t):
+        """The frozen metric a mesh run wrote at its start."""
+        layout, _, data, _ = read_grid(outdir / "spacetime.nc")
+        return FrozenSpacetime(layout, data)
+
+    @classmethod
     def from_checkpoint(cls, scene, path, outdir, progress=None):
         arrays, eos_attrs, box, attrs = read_particles(path, kinds=("checkpoint",))
         _check_eos(scene, eos_attrs, path)
@@ -143,10 +149,8 @@ class Run:
                            ("scene", "eos", "hydro", "domain", "grid"))
         spacetime = star = None
         if scene["scene"]["spacetime"] != "minkowski":
-            out = Path(outdir)
-            star = read_star(out / "star.h5")
-            layout, _, data, _ = read_grid(out / "spacetime.nc")
-            spacetime = FrozenSpacetime(layout, data)
+            star = read_star(Path(outdir) / "star.h5")
+            spacetime = cls._spacetime_at_checkpoint(Path(outdir), float(attrs["time"]))
         state = State(x=arrays["position"], S=arrays["S"], e=arrays["e_hat"],
                       K=arrays["dissipation"], nu=arrays["baryon_number"], ids=arrays["id"],
                       t=float(attrs["time"]), step=int(attrs["step"]), p=arrays["pressure"],

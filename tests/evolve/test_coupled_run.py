@@ -7,6 +7,8 @@ from click.testing import CliRunner
 from sphincs_cli import evolve
 from sphincs_cli import id as id_cli
 from stages.evolve.coupled_driver import CoupledRun
+from stages.io.grid_file import read_grid
+from stages.io.particle_file import read_particles
 from stages.io.scene import load_scene
 from stages.io.star_file import read_star
 
@@ -45,13 +47,23 @@ def test_coupled_steps_keep_the_star_near_equilibrium(star, tmp_path):
     assert (tmp_path / "metric.nc").exists() and (tmp_path / "checkpoint.h5").exists()
 
 
-def test_coupled_cli_runs_and_refuses_what_it_cannot_do(star, tmp_path):
-    out = tmp_path / "run"
-    r = CliRunner().invoke(evolve.main, [SCENE, *SMALL, "scene.t_end=0.5", "--initial",
-                                         str(star), "--out", str(out)])
+def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
+    def run(*args):
+        return CliRunner().invoke(evolve.main, [SCENE, *SMALL, "output.checkpoint_every=0.5",
+                                                *args])
+
+    assert run("scene.t_end=1.0", "--initial", str(star), "--out", str(tmp_path / "a")).exit_code == 0
+    assert run("scene.t_end=0.5", "--initial", str(star), "--out", str(tmp_path / "b")).exit_code == 0
+    r = run("scene.t_end=1.0", "--out", str(tmp_path / "b"), "--restart")
     assert r.exit_code == 0, r.output
-    r = CliRunner().invoke(evolve.main, [SCENE, *SMALL, "--out", str(out), "--restart"])
-    assert r.exit_code == 2 and "not available" in r.output
+    (pa, _, _, ta), (pb, _, _, tb) = (read_particles(tmp_path / d / "checkpoint.h5",
+                                                     kinds=("checkpoint",)) for d in "ab")
+    assert ta["time"] == tb["time"] and np.array_equal(pa["S"], pb["S"])
+    ua, ub = (read_grid(tmp_path / d / "metric.nc")[2] for d in "ab")
+    assert np.array_equal(ua, ub)
+    (tmp_path / "b" / "metric.nc").unlink()
+    r = run("--out", str(tmp_path / "b"), "--restart")
+    assert r.exit_code == 2 and "no metric.nc" in r.output
     r = CliRunner().invoke(evolve.main, [SCENE, *SMALL, "--initial", str(star), "--out",
                                          str(tmp_path / "b"), "--grid", "x.nc"])
     assert r.exit_code == 2
