@@ -6,41 +6,22 @@ import pytest
 from stages.coupling import tmunu as tm
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.mesh import MeshLayout
+from tests.physics.test_metric import four_metric, random_metric
 
 IJ = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
-
-
-def random_metric(rng, m):
-    g = np.zeros((m, 10))
-    g[:, 0] = rng.uniform(0.4, 1.2, m)
-    g[:, 1:4] = rng.uniform(-0.2, 0.2, (m, 3))
-    a = rng.uniform(-0.15, 0.15, (m, 3, 3))
-    gam = np.eye(3) * rng.uniform(0.8, 1.6, (m, 1, 1)) + a @ a.transpose(0, 2, 1)
-    for q, (i, j) in enumerate(IJ):
-        g[:, 4 + q] = gam[:, i, j]
-    return g, gam
-
-
-def four_metric(g, gam):
-    alpha, beta = g[0], g[1:4]
-    bl = gam @ beta
-    G = np.zeros((4, 4))
-    G[0, 0] = -alpha**2 + bl @ beta
-    G[0, 1:] = G[1:, 0] = bl
-    G[1:, 1:] = gam
-    return G
 
 
 def test_tmunu_and_sources_against_four_dimensional_algebra():
     rng = np.random.default_rng(4)
     m = 20
-    g, gam = random_metric(rng, m)
-    v = rng.uniform(-0.25, 0.25, (m, 3))
+    g = random_metric(rng, m)
+    # time-like for every such metric: the velocity relative to the shift stays small
+    v = -g[:, 1:4] + rng.uniform(-0.03, 0.03, (m, 3))
     n, u, p = rng.uniform(0.1, 2, m), rng.uniform(0.01, 0.5, m), rng.uniform(0.01, 0.5, m)
     T = tm.particle_tmunu(g, v, n, u, p)
     src = tm.bssn_sources(T.T.reshape(10, m, 1, 1), g.T.reshape(10, m, 1, 1))[:, :, 0, 0]
     for a in range(m):
-        G = four_metric(g[a], gam[a])
+        G = four_metric(g[a])
         U = np.array([1.0, *v[a]])
         U /= np.sqrt(-U @ G @ U)
         Ul = G @ U
