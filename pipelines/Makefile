@@ -5,16 +5,16 @@ BIN := $(abspath ../.venv/bin)
 OUT := out
 export PATH := $(BIN):$(PATH)
 
-.PHONY: demo demo-shocktube demo-cowling tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
+.PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
 	tov-cowling cowling-stress bench-cowling \
-	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn
+	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn gw-teukolsky
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
 # 1e5 APM particles on it, the SLy mass-radius sequence, the special-relativistic shock
 # tube (Marti & Mueller problem 1 at nx = 80), the star's radial oscillation in the
 # Cowling approximation (4000 particles, 2 ms), compared with REFERENCES.md and METHOD.md 11.2,
 # and BSSN: the gauge wave's convergence order and a puncture's first 20 M.
-demo: tov-star tov-particles demo-shocktube demo-cowling demo-bssn
+demo: tov-star tov-particles demo-shocktube demo-cowling demo-bssn demo-gw
 	sphincs-id sequence --eos SLy --json --plot $(OUT)/demo/sly_mass_radius.png > $(OUT)/demo/sly_sequence.json
 	python scripts/headline.py $(OUT)/demo
 
@@ -39,6 +39,13 @@ demo-bssn:
 	sphincs-analyze constraints $(OUT)/demo/gw_50 $(OUT)/demo/gw_100 --json --plot $(OUT)/demo/bssn_gauge_wave.png > $(OUT)/demo/bssn_gw.json
 	sphincs-evolve scenes/bssn-puncture.toml scene.t_end=20 grid.levels=5 grid.points_per_level=24 grid.outer_boundary=48 vacuum.mass_radius=40 --out $(OUT)/demo/bh --force
 	sphincs-analyze constraints $(OUT)/demo/bh --json --plot $(OUT)/demo/bssn_puncture.png > $(OUT)/demo/bssn_bh.json
+
+# Gravitational waves: Teukolsky's quadrupole wave at the coarsest pipeline resolution, its
+# strain at infinity against the analytic peak
+demo-gw:
+	@mkdir -p $(OUT)/demo
+	sphincs-evolve scenes/gw-teukolsky.toml grid.points_per_level=60 --out $(OUT)/demo/teukolsky --force
+	sphincs-analyze gw $(OUT)/demo/teukolsky --json --modes 2,0 --plot $(OUT)/demo/gw_teukolsky.png > $(OUT)/demo/gw.json
 
 tov-star:
 	@mkdir -p $(OUT)/demo
@@ -164,6 +171,19 @@ bssn-robust:
 	  sphincs-analyze constraints $(OUT)/bssn-robust/$$r --json --plot $(OUT)/bssn-robust/$$r.png > $(OUT)/bssn-robust/$$r.json || exit 1; \
 	done
 	python scripts/bssn_summary.py robust results/bssn-robust.json $(foreach r,rho1 rho2 rho1_no_dissipation awa_harmonic_no_dissipation,$(OUT)/bssn-robust/$(r).json)
+
+# Gravitational waves on analytic data: the Teukolsky quadrupole wave evolved at three
+# resolutions (dx = 0.4, 0.27, 0.2 for a pulse of width 1.5) with psi4 on three spheres, its
+# strain, the analytic chirp and the rotating binary; one JSON object of the errors.
+GW_POINTS ?= 60 90 120
+gw-teukolsky:
+	@mkdir -p $(OUT)/gw-teukolsky
+	for n in $(GW_POINTS); do \
+	  /usr/bin/env time -f %e -o $(OUT)/gw-teukolsky/run_$$n.wall \
+	    sphincs-evolve scenes/gw-teukolsky.toml grid.points_per_level=$$n \
+	      --out $(OUT)/gw-teukolsky/run_$$n --force || exit 1; \
+	done
+	python scripts/gw_teukolsky.py results/gw-teukolsky.json $(foreach n,$(GW_POINTS),$(OUT)/gw-teukolsky/run_$(n))
 
 # A Schwarzschild puncture on 6 levels for 200 M: it must settle to the trumpet and stay stable.
 PUNCTURE_T ?= 200

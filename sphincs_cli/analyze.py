@@ -3,6 +3,7 @@
 import click
 
 from sphincs_cli.common import guarded, print_json, version_option
+from stages.analyze.waveform import DEFAULT_F_CUT
 from stages.initial_data.tov import TOVStar
 from stages.io.star_file import read_star
 
@@ -273,3 +274,193 @@ def constraints_cmd(run_dirs, quantity, plot, as_json):
     for q, c in report.get("convergence", {}).items():
         orders = ", ".join(f"{p['order']:.3f}" for p in c["pairs"])
         click.echo(f"convergence order of {q}: {orders}")
+
+
+@main.command("gw")
+@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.option("--source", type=click.Choice(["psi4", "quadrupole"]), default="psi4",
+              show_default=True,
+              help="psi4 modes of a bssn run's [gw] extraction, or the particle quadrupole "
+                   "formula (\"quadrupole\" in output.diagnostics).")
+@click.option("--extrapolate", type=click.Choice(["nakano", "polynomial", "none"]), default=None,
+              help="to null infinity: Nakano et al. 2015 at one radius (default), a polynomial "
+                   "in 1/R over all radii (>= 3 spanning 2x), or none (r h at one radius).")
+@click.option("--radius", type=float, default=None,
+              help="coordinate extraction radius for nakano/none (default: the outermost).")
+@click.option("--omega0", default=None,
+              help="cut-off of the fixed-frequency integration: rad/Msun, or e.g. '0.4 kHz' "
+                   "(cyclic); default f_cut x the spectral peak of each mode's r psi4.")
+@click.option("--f-cut", type=float, default=None,
+              help=f"the fraction of the spectral peak for the default omega0 ({DEFAULT_F_CUT}).")
+@click.option("--theta", type=float, default=0.0, show_default=True,
+              help="observer's polar angle (radians) for h+ and hx.")
+@click.option("--phi", type=float, default=0.0, show_default=True,
+              help="observer's azimuth (radians).")
+@click.option("--modes", "modes_text", default=None,
+              help="modes to use, 'l,m;l,m' (e.g. '2,2;2,-2'; default: all recorded).")
+@click.option("--mass", type=float, default=None,
+              help="ADM mass (Msun) for the areal radius, tortoise coordinate and M omega "
+                   "(default: the psi4 data's adm_mass, else 0).")
+@click.option("--distance", default=None,
+              help="source distance for the dimensionless strain h = (r h)/D, e.g. '40 Mpc'.")
+@click.option("--out", type=click.Path(dir_okay=False), default=None,
+              help="write the strain modes and h+, hx (NetCDF).")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="write r h+ and r hx, the mode amplitudes and frequencies (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
+@guarded
+def gw_cmd(run_dir, source, extrapolate, radius, omega0, f_cut, theta, phi, modes_text, mass,
+           distance, out, plot, as_json):
+    """Gravitational waves of a run: the strain modes r h^{lm} at null infinity (from psi4 by
+    fixed-frequency integration and extrapolation, or from the quadrupole formula), h+ and hx
+    for an observer, peak amplitude, frequencies (1/Msun and kHz), radiated energy, and the
+    error estimates of the cut-off and the extrapolation. Conventions: psi4 = d2/dt2 (h+ - i hx),
+    h+ - i hx = sum h^{lm} -2Y_lm (LAL), omega = -d phase/dt (2 Omega for the (2,2) mode of a
+    binary rotating about +z)."""
+    from stages.analyze.gw_report import gw_analysis
+    from stages.errors import UserInputError
+    from stages.physics.units import parse_angular_frequency, parse_length
+
+    if f_cut is not None and omega0 is not None:
+        raise UserInputError("give --omega0 or --f-cut, not both")
+    if f_cut is not None and not 0.0 < f_cut < 1.0:
+        raise UserInputError(f"--f-cut must lie between 0 and 1 (got {f_cut:g})")
+    result = gw_analysis(
+        run_dir, source=source, extrapolate=extrapolate, radius=radius,
+        omega0=None if omega0 is None else parse_angular_frequency(omega0),
+        f_cut=DEFAULT_F_CUT if f_cut is None else f_cut, theta=theta, phi=phi,
+        modes=_parse_modes(modes_text), mass=mass,
+        distance=None if distance is None else _positive_distance(parse_length(distance)))
+    if out:
+        import numpy as np
+
+        from stages.io.gw_file import write_strain
+
+        write_strain(out, result.t, [(h.l, h.m) for h in result.strain],
+                     np.stack([h.values for h in result.strain], axis=-1),
+                     (result.h_plus, result.h_cross), result.attrs, result.at_distance)
+    if plot:
+        from stages.analyze.plots import gw_figure
+        from stages.io.figures import save_figure
+
+        save_figure(gw_figure(result), plot)
+    if as_json:
+        print_json(result.report)
+        return
+    _print_gw(result.report)
+
+
+def _parse_modes(text):
+    """'2,2;2,-2' -> [(2, 2), (2, -2)]; None -> None."""
+    if text is None:
+        return None
+    from stages.errors import UserInputError
+
+    try:
+        modes = [tuple(int(x) for x in part.split(",")) for part in text.split(";") if part.strip()]
+    except ValueError:
+        modes = []
+    if not modes or any(len(lm) != 2 for lm in modes):
+        raise UserInputError(f"--modes must be 'l,m;l,m;...' (got '{text}')")
+    return modes
+
+
+def _positive_distance(d):
+    from stages.errors import UserInputError
+
+    if not d > 0.0:
+        raise UserInputError(f"--distance must be positive (got {d:g})")
+    return d
+
+
+def _print_gw(rep):
+    where = "" if rep.get("radius") is None else f" at r = {rep['radius']:g}"
+    click.echo(f"source {rep['source']}, extrapolation {rep['extrapolation']}{where}, mass "
+               f"{rep['mass']:g} ({rep['mass_source']}), time: {rep['time']}")
+    click.echo(f"{'mode':8}{'max |r h|':>12}{'t_max':>10}{'omega':>10}{'f [kHz]':>10}"
+               f"{'peak [kHz]':>11}{'energy':>11}{'omega0':>9}{'err w0':>9}{'err ext':>9}")
+
+    def num(x, fmt):
+        width = int(fmt.split(".")[0])
+        return f"{'-':>{width}}" if x is None else format(x, fmt)
+
+    for r in rep["modes"]:
+        at = r.get("at_amplitude_max", {})
+        click.echo(f"{r['l']},{r['m']:<6}{r['amplitude_max']:12.4e}{num(r['t_amplitude_max'], '10.2f')}"
+                   f"{num(at.get('omega'), '10.4f')}{num(at.get('f_kHz'), '10.4f')}"
+                   f"{num(r.get('spectral_peak', {}).get('f_kHz'), '11.4f')}"
+                   f"{r['energy']:11.3e}{num(r['omega0'], '9.4f')}"
+                   f"{num(r['omega0_error'], '9.1e')}{num(r['extrapolation_error'], '9.1e')}")
+    ob = rep["observer"]
+    line = (f"observer (theta, phi) = ({ob['theta']:g}, {ob['phi']:g}): max |r h+| = "
+            f"{ob['h_plus_max']:.4e}, max |r hx| = {ob['h_cross_max']:.4e} Msun")
+    if "distance_Mpc" in ob:
+        line += f"; at {ob['distance_Mpc']:g} Mpc max |h| = {ob['amplitude_max_at_distance']:.4e}"
+    click.echo(line)
+    click.echo(f"radiated energy {rep['energy_total']:.4e} Msun c^2")
+
+
+@main.command("ejecta")
+@click.argument("run", type=click.Path())
+@click.option("--criterion", type=click.Choice(["geodesic", "bernoulli"]), default="geodesic",
+              show_default=True, help="which criterion the mean v_inf, the histograms and the "
+                                      "origin use (the masses are given for both).")
+@click.option("--v-min", type=float, default=1e-6, show_default=True,
+              help="velocity floor [c]: a particle counts as unbound when v_inf exceeds it "
+                   "(the default lies above the round-off of -u_t; 0 is the plain criterion).")
+@click.option("--tracer", "tracers", multiple=True,
+              help="a per-particle float dataset to histogram over the ejecta (repeatable); "
+                   "Ye and electron_fraction are taken whenever present.")
+@click.option("--snapshot-every", type=click.IntRange(min=1), default=1, show_default=True,
+              help="analyse every N-th snapshot (the first and the last always).")
+@click.option("--out", type=click.Path(dir_okay=False), default=None,
+              help="write the per-snapshot time series (NetCDF, coordinate time).")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="write ejecta mass against time, v_inf and polar-angle histograms and the "
+                   "ejecta's origin (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
+@guarded
+def ejecta_cmd(run, criterion, v_min, tracers, snapshot_every, out, plot, as_json):
+    """Unbound baryon mass of a run (RUN: a run directory or one snapshot file) by the geodesic
+    (-u_t > 1) and Bernoulli (-h u_t > 1) criteria, per snapshot; for the last one the mean
+    terminal velocity, histograms of v_inf, polar angle and tracers, and where the ejecta
+    started. Masses in Msun (baryon), velocities in c."""
+    from stages.analyze import ejecta
+
+    result = ejecta.analyse(run, criterion, v_min, tracers, snapshot_every)
+    if out:
+        ejecta.write_series(out, result)
+    if plot:
+        from stages.io.figures import save_figure
+
+        save_figure(ejecta.figure(result), plot)
+    if as_json:
+        print_json(result.report)
+        return
+    _print_ejecta(result.report)
+
+
+def _print_ejecta(rep):
+    def num(x, spec):
+        return "-" if x is None or x != x else format(x, spec)  # NaN: nothing unbound
+
+    click.echo(f"{rep['snapshot']}: t = {rep['time']:.6g} ({rep['time_ms']:.4g} ms), "
+               f"{rep['n_particles']} particles, M_total = {rep['M_total']:.6g} Msun, "
+               f"lapse {rep['lapse']}")
+    for name, key in (("geodesic ", "geodesic"), ("Bernoulli", "bernoulli")):
+        click.echo(f"M_ej {name} {rep[f'M_ej_{key}']:.6g} Msun "
+                   f"({rep[f'n_unbound_{key}']} particles)")
+    click.echo(f"mean v_inf ({rep['criterion']}, v_min = {rep['v_min']:g} c): "
+               f"{num(rep['v_ej_mean'], '.4f')} c")
+    o = rep["origin"]
+    click.echo(f"origin at t = {o['time']:.6g}: {o['n_found']} of {o['n_ejecta']} found, "
+               f"mass-weighted mean radius {num(o['r_mean'], '.4g')} "
+               f"(all particles {o['r_mean_all']:.4g})")
+    for k, h in rep["histograms"].items():
+        if "mean" in h:
+            click.echo(f"tracer {k}: mass-weighted mean over the ejecta {num(h['mean'], '.4g')}")
+    s = rep["series"]
+    click.echo(f"{'t':>12} {'t [ms]':>10} {'M_ej geo':>12} {'M_ej Bern':>12} {'v_ej':>8}")
+    for t, tm, mg, mb, ve in zip(s["time"], s["time_ms"], s["M_ej_geodesic"],
+                                 s["M_ej_bernoulli"], s["v_ej_mean"], strict=True):
+        click.echo(f"{t:12.6g} {tm:10.4g} {mg:12.6g} {mb:12.6g} {num(ve, '.4f'):>8}")

@@ -163,11 +163,42 @@ def table_bench_bssn(r):
     return "\n".join(lines)
 
 
+def table_gw_teukolsky(r):
+    ex, ev, st, an = r["extraction"], r["evolution"], r["strain"], r["analytic"]
+    lines = [stamp(r["machine"]), "",
+             f"psi4^20 of the analytic wave (no evolution) at r = {ex['radius']:g}, t = {ex['t']:g}:",
+             "", "| dx | relative error | order | largest other mode / psi4^20 |", "|---|---|---|---|"]
+    orders = ["–", *(f"{o:.2f}" for o in ex["order"])]
+    for dx, e, o, k in zip(ex["dx"], ex["relative_error"], orders, ex["other_modes"], strict=True):
+        lines.append(f"| {dx:g} | {e:.2e} | {o} | {k:.1e} |")
+    lines += ["", "Evolved (BSSN, RK4, 1+log, zero shift), psi4^20 against the linearised solution "
+              "over the whole record, per extraction radius:", "",
+              "| dx | r | max error / peak | amplitude error | time shift [M] | wall [s] |",
+              "|---|---|---|---|---|---|"]
+    for run in ev["runs"]:
+        for p in run["radii"]:
+            lines.append(f"| {run['dx']:.3g} | {p['radius']:g} | {p['relative_error']:.2e} | "
+                         f"{p['amplitude_error']:+.2e} | {p['time_shift']:+.1e} | "
+                         f"{run['wall_s']:.0f} |")
+    lines += ["", "Convergence order of the largest error between consecutive runs: "
+              + ", ".join(f"{o:.2f}" for o in ev["order"]) + ".",
+              f"Strain (`sphincs-analyze gw`, Nakano, omega0 = {st['omega0']:.3g}/M) of the finest "
+              f"run against r h^20 = sqrt(6 pi/5) F^(4)(u): {st['relative_error']:.2e} of the peak "
+              f"for u in [{st['window'][0]:.2f}, {st['window'][1]:.2f}] (omega0 +-30 %: "
+              f"{st['omega0_error']:.1e}; spread between radii {st['extrapolation_error']:.1e}).",
+              f"Fixed-frequency integration of the analytic chirp (omega 0.1 -> 0.15, omega0 = "
+              f"0.05): {an['chirp_ffi_error']:.1e}; quadrupole formula of a circular binary: "
+              f"amplitude {an['binary_amplitude_error']:.1e}, frequency 2 Omega to "
+              f"{an['binary_frequency_error']:.1e}."]
+    return "\n".join(lines)
+
+
 TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube": table_shocktube,
           "bench_sph": table_bench_sph, "tov-cowling": table_tov_cowling,
           "bench_cowling": table_bench_cowling, "bssn-gauge-wave": table_bssn_wave,
           "bssn-linear-wave": table_bssn_wave, "bssn-robust": table_bssn_robust,
-          "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn}
+          "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn,
+          "gw-teukolsky": table_gw_teukolsky}
 
 
 def _render(name, render, results):

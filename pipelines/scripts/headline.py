@@ -21,6 +21,8 @@ REFERENCES = [
     ("cowling.json", "H1_kHz", 4.5494, 0.03, "Cowling H1 from 4000 particles over 2 ms"),
     ("bssn_gw.json", "convergence_order", 4.0, 0.05, "BSSN gauge wave: H converges at the FD order 4"),
     ("bssn_bh.json", "runs.0.adm_mass_final", 1.0, 0.01, "BSSN puncture M = 1: ADM mass at r = 40 after 20 M"),
+    ("gw.json", "modes.0.amplitude_max", 9.4101e-6, 0.05,
+     "Teukolsky wave: peak r h^20 at infinity, sqrt(6 pi/5) max|F^(4)| (dx = w/3.75)"),
 ]
 # (file, key path, upper bound, what)
 TARGETS = [
@@ -55,7 +57,7 @@ def main(outdir):
         value = lookup(outdir, fname, key)
         rel = abs(value / ref - 1.0)
         failed += rel > tol
-        print(f"{key:28} {value:12.6f} {ref:12.6f} {rel:10.2e}  {'yes' if rel <= tol else 'NO '}  {src}")
+        print(f"{key:28} {value:12.6g} {ref:12.6g} {rel:10.2e}  {'yes' if rel <= tol else 'NO '}  {src}")
     if TARGETS:
         print(f"\n{'quantity':28} {'measured':>12} {'target <=':>12}  ok   what")
         for fname, key, bound, what in TARGETS:

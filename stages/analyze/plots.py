@@ -92,3 +92,33 @@ def particle_star_figure(star, particles):
     fig.suptitle(f"{r.size} SPH particles on the TOV star (EOS {star.eos.name}, M = {star.M:.4f})")
     fig.tight_layout()
     return fig
+
+
+def gw_figure(result):
+    """r h+ and r hx of the observer, the amplitude |r h^{lm}| of each mode and its
+    instantaneous frequency (kHz, where the amplitude is at least 10 % of its peak; not for
+    real-like modes, whose phase jumps at every zero) from a
+    stages.analyze.gw_report.GWResult."""
+    rep = result.report
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    ob = rep["observer"]
+    axes[0].plot(result.t, result.h_plus, label=r"$r h_+$")
+    axes[0].plot(result.t, result.h_cross, label=r"$r h_\times$")
+    axes[0].set_ylabel(r"$r h$ [M$_\odot$]")
+    axes[0].set_title(rf"observer at $\theta$ = {ob['theta']:.3g}, $\phi$ = {ob['phi']:.3g}; "
+                      f"{rep['source']}, extrapolation {rep['extrapolation']}")
+    axes[0].legend(loc="upper left")
+    for h in result.strain:
+        axes[1].plot(h.t, h.amplitude, label=h.label)
+        if not h.is_real_like:
+            ok = h.reliable()
+            axes[2].plot(h.t[ok], units.frequency_code_to_khz(h.frequency[ok]), ".", ms=1.5,
+                         label=h.label)
+    axes[1].set_ylabel(r"$|r h^{lm}|$ [M$_\odot$]")
+    axes[1].legend(loc="upper left", ncol=4, fontsize="small")
+    axes[2].set_ylabel(r"$\omega/2\pi = -\dot\phi/2\pi$ [kHz]")
+    axes[2].set_xlabel(result.time_label)
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig

@@ -14,7 +14,7 @@ restriction (stages.spacetime.bssn_evolution). Initial metric: the star's TOV so
 variables (K_ij = 0, beta = 0). The run directory adds metric.nc (the BSSN state at the last
 checkpoint, written right after checkpoint.h5 and with its time; a restart continues from the
 pair) to the particle driver's files, and the diagnostics add the constraint norms and the
-minimum lapse on the mesh.
+minimum lapse on the mesh (and, with a [gw] table, the psi4 modes on spheres outside the star).
 """
 
 import numpy as np
@@ -22,6 +22,7 @@ import numpy as np
 from stages.coupling.tmunu import bssn_sources, map_to_mesh, particle_tmunu
 from stages.errors import SimulationError, UserInputError
 from stages.evolve.driver import Run
+from stages.evolve.run_common import Psi4Record
 from stages.evolve.vacuum_driver import bssn_params
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
@@ -43,6 +44,15 @@ class CoupledRun(Run):
         self.weights = bd.composite_weights(self.layout)
         self.mapping = {}  # MOOD counters summed over the run
         self._sources0 = None
+        self.psi4 = None
+        if "gw" in scene:
+            surface = float(star["tov"]["R_iso"])
+            if min(scene["gw"]["radii"]) <= surface:
+                raise UserInputError(f"gw.radii must lie outside the star (R = {surface:.4g} in "
+                                     f"isotropic coordinates): psi4 is the vacuum Weyl scalar")
+            self.psi4 = Psi4Record(scene, self.layout, self.bssn.params.fd_order)
+        if self.psi4 is not None and state is not None and state.step > 0:  # a restart
+            self.psi4.restore(self.out / "diagnostics.nc", state.t)
 
     @property
     def u(self):
@@ -123,16 +133,21 @@ class CoupledRun(Run):
             raise SimulationError(f"the metric became non-finite at t = {s.t + dt:.6g} "
                                   f"(step {s.step + 1})")
         new.t, new.step, new.s_prev, new.dt_prev, new.K = s.t + dt, s.step + 1, s_now, dt, K
-        row = self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored)
+        row = self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored, ev1)
         row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
                                    self._sources0)
         row["min_lapse_mesh"] = bd.min_lapse(u, self.layout)
+        if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
+            self.psi4.record(s.t, u)
         self.rows.append(row)
         self.state = new
         self.spacetime.update(u_new)
         return ev0
 
     # --- output -------------------------------------------------------------------------
+    def timeseries_groups(self):
+        return self.psi4.groups() if self.psi4 is not None else None
+
     def write_checkpoint(self, state=None):
         super().write_checkpoint(state)
         s = state or self.state

@@ -36,6 +36,12 @@ from stages.particles.indicators import quality_indicators, surface_flags
 from stages.particles.periodic import wrap
 from stages.physics.eos import eos_from_attrs, make_eos
 from stages.physics.kernels import w_array
+from stages.physics.quadrupole import (
+    COMPONENTS,
+    quadrupole,
+    quadrupole_acceleration,
+    quadrupole_rate,
+)
 from stages.spacetime.frozen import FrozenSpacetime
 from stages.spacetime.mesh import ADM_FIELDS, MeshLayout
 from stages.spacetime.tov_metric import star_identity, tov_adm_fields
@@ -202,7 +208,8 @@ class Run:
         new.t, new.step, new.s_prev, new.dt_prev, new.K = s.t + dt, s.step + 1, s_now, dt, K
         wrap(new.x, self.box[0], self.box[1], self.box[2])
         # the row describes the step's initial state, where ev0 was evaluated
-        self.rows.append(self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored))
+        self.rows.append(self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored,
+                                           ev1))
         self.state = new
         return ev0
 
@@ -215,7 +222,9 @@ class Run:
             np.min(np.abs(s.e) / np.maximum(accel, tiny)),
             np.min(np.abs(s.e) / np.maximum(np.abs(ev0.de), tiny))))
 
-    def _diagnostics(self, s, ev, dt, floored):
+    def _diagnostics(self, s, ev, dt, floored, ev1):
+        """One row for the step from state s (stage-0 evaluation ev, stage-1 evaluation ev1 at
+        the Euler predictor s + dt L(s))."""
         row = {"time": s.t, "step": s.step, "dt": dt, "total_energy": float(np.sum(s.nu * s.e)),
                "baryon_number": float(np.sum(s.nu)), "con2prim_floored": floored,
                "con2prim_failed": 0, "dissipation_mean": float(np.mean(s.K)),
@@ -231,6 +240,8 @@ class Run:
         if "surface" in self.diagnostics:
             r = np.linalg.norm(s.x, axis=1)
             row |= {"max_radius": float(r.max()), "radius_999": float(np.quantile(r, 0.999))}
+        if "quadrupole" in self.diagnostics:
+            row |= quadrupole_row(s.nu, s.x, ev.v, (ev1.v - ev.v) / dt)
         if ev.metric is not None:
             row["min_lapse"] = float(np.min(ev.metric.g[:, 0]))
         return row
@@ -270,7 +281,12 @@ class Run:
                         self.box, s.t, s.step,
                         {"dt_prev": s.dt_prev, "scene": dump_scene(self.scene), **self.problem})
         if self.rows:
-            write_timeseries(self.out / "diagnostics.nc", self.rows, {"scene": self.scene["scene"]["name"]})
+            write_timeseries(self.out / "diagnostics.nc", self.rows,
+                             {"scene": self.scene["scene"]["name"]}, self.timeseries_groups())
+
+    def timeseries_groups(self):
+        """netCDF groups that go into diagnostics.nc beside the rows (none for particles alone)."""
+        return None
 
     def run(self, t_end=None):
         """Evolve to t_end, writing snapshots and checkpoints on their schedules."""
@@ -316,6 +332,23 @@ def central_density(x, nu, N, n, n_nb, kernel):
     h = 0.5 * r[near].max() * (1.0 + 1e-12)
     wv = w_array(r[near], h, kernel) * nu[near] / N[near]
     return float(np.sum(wv * n[near]) / np.sum(wv))
+
+
+def quadrupole_row(nu, x, v, a):
+    """quadrupole_I_<ij>, quadrupole_Idot_<ij>, quadrupole_Iddot_<ij> (stages.physics.quadrupole:
+    the Newtonian quadrupole formula with coordinate quantities and baryon masses nu) of one
+    step's initial state. The acceleration is the forward difference a = (v(s + dt L(s)) - v(s))
+    / dt of the coordinate velocities at the step's first two RK stages, accurate to O(dt): the
+    right-hand side gives dS/dt, not dv/dt, and v(S, e_hat, metric) comes out of con2prim. It
+    needs no velocities of earlier steps, so a restarted run records what an uninterrupted one
+    does, from its first step on (a centred difference of consecutive steps would be O(dt^2)
+    but lack the first step and differ across restarts; O(dt) is far below the error of the
+    formula itself for compact sources)."""
+    row = {}
+    for name, values in (("I", quadrupole(nu, x)), ("Idot", quadrupole_rate(nu, x, v)),
+                         ("Iddot", quadrupole_acceleration(nu, x, v, a))):
+        row |= {f"quadrupole_{name}_{c}": float(q) for c, q in zip(COMPONENTS, values, strict=True)}
+    return row
 
 
 def _grid_for(path, layout, star):

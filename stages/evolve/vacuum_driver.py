@@ -4,7 +4,8 @@ Run directory: scene.toml (the resolved scene), grid_NNNNNN.nc (snapshots: the B
 and the Hamiltonian constraint H on every level, ghosts included, as sphincs grid files with
 the time and step as root attributes), diagnostics.nc (time series: H, M and G norms over the
 composite grid, H_max, min_lapse, and the ADM mass estimate for an isolated system or the
-error against the exact solution for the plane waves), checkpoint.nc (the state, a grid file
+error against the exact solution for the plane waves; with a [gw] table, psi4 modes on the
+extraction spheres as its group "psi4"), checkpoint.nc (the state, a grid file
 whose root attribute kind = "checkpoint"). A step that leaves a non-finite value anywhere stops
 the run; the checkpoint then holds the last good state.
 """
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from stages.errors import SimulationError, UserInputError
-from stages.evolve.run_common import check_same_physics, next_multiple
+from stages.evolve.run_common import Psi4Record, check_same_physics, next_multiple
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.io.timeseries import read_timeseries, write_timeseries
@@ -49,6 +50,9 @@ def _check_scene(scene, layout):
     if data in ("linear_wave", "gauge_wave") and scene["vacuum"]["amplitude"] >= 1.0:
         raise UserInputError(f"a {data.replace('_', ' ')} needs vacuum.amplitude < 1 (the metric "
                              f"must stay positive definite), not {scene['vacuum']['amplitude']:g}")
+    if data == "teukolsky" and not 0.0 < scene["vacuum"]["amplitude"] < 1e-2:
+        raise UserInputError(f"a Teukolsky wave needs 0 < vacuum.amplitude < 0.01 (it is a "
+                             f"linearised solution), not {scene['vacuum']['amplitude']:g}")
     if data == "puncture":
         if scene["vacuum"]["mass"] >= layout.outer / 4:
             raise UserInputError(f"a puncture of mass {scene['vacuum']['mass']:g} does not fit an "
@@ -73,6 +77,8 @@ class VacuumRun:
         self.progress = progress
         self.wall = 0.0
         self._next_row = t
+        self.psi4 = (Psi4Record(scene, self.layout, self.system.params.fd_order)
+                     if "gw" in scene else None)
 
     @classmethod
     def from_scene(cls, scene, outdir, progress=None):
@@ -103,6 +109,9 @@ class VacuumRun:
                              **{k: float(ds[k].values[i]) for k in names}})
         run = cls(scene, np.ascontiguousarray(u), outdir, t=t, step=int(attrs["step"]),
                   rows=rows, progress=progress)
+        if run.psi4 is not None:
+            run.psi4.restore(diag, t)
+            run.psi4.adm_mass = rows[0].get("adm_mass", 0.0) if rows else 0.0
         run._next_row = rows[-1]["time"] + scene["output"]["diagnostics_every"] if rows else t
         return run
 
@@ -116,6 +125,10 @@ class VacuumRun:
                                                       self.vacuum, self.t)
         elif self.system.params.boundary == "radiative":
             row["adm_mass"] = bd.adm_mass(self.u, self.layout, self.mass_radius)
+        if self.psi4 is not None:
+            self.psi4.record(self.t, self.u)
+            if not self.rows:  # the initial ADM mass sets the retarded time of extrapolation
+                self.psi4.adm_mass = row.get("adm_mass", 0.0)
         return row
 
     # --- output -------------------------------------------------------------------------
@@ -140,7 +153,8 @@ class VacuumRun:
                    self._attrs("checkpoint"))
         if self.rows:
             write_timeseries(self.out / "diagnostics.nc", self.rows,
-                             {"scene": self.scene["scene"]["name"], "kind": "bssn-vacuum"})
+                             {"scene": self.scene["scene"]["name"], "kind": "bssn-vacuum"},
+                             self.psi4.groups() if self.psi4 else None)
 
     # --- stepping -----------------------------------------------------------------------
     def step(self, t_stop):

@@ -137,15 +137,27 @@ SCHEMA = {
     }, needed_when=("scene.spacetime", ("bssn",))),
     "vacuum": Table("vacuum initial data of a metric-only bssn scene (no particles)", {
         "data": Key("str", REQUIRED, "noise: Minkowski plus noise; linear_wave, gauge_wave: "
-                    "plane waves along x through the periodic box; puncture: Brill-Lindquist",
-                    choices=("noise", "linear_wave", "gauge_wave", "puncture")),
-        "amplitude": Key("float", 0.0, "noise amplitude or wave amplitude", check=_ge(0)),
+                    "plane waves along x through the periodic box; teukolsky: Teukolsky's "
+                    "linearised quadrupole wave about the origin; puncture: Brill-Lindquist",
+                    choices=("noise", "linear_wave", "gauge_wave", "teukolsky", "puncture")),
+        "amplitude": Key("float", 0.0, "noise amplitude or wave amplitude (teukolsky: a of "
+                         "F(x) = a x exp(-x^2/w^2))", check=_ge(0)),
+        "width": Key("length", 1.0, "width w of the Teukolsky wave's pulse", check=_gt(0)),
         "mass": Key("float", 1.0, "puncture mass, Msun", check=_gt(0)),
         "lapse": Key("str", "precollapsed", "puncture lapse: psi^-2 or 1",
                      choices=("precollapsed", "one")),
         "seed": Key("int", 1, "seed of the noise", check=_ge(0)),
         "mass_radius": Key("length", 0.0, "half-width of the cube of the ADM mass estimate; 0: "
                            "half the outer boundary", check=_ge(0)),
+    }, needed_when=("scene.spacetime", ("bssn",)), optional=True),
+    "gw": Table("gravitational-wave extraction of a bssn scene: psi4 on coordinate spheres, "
+                "modes of spin weight -2 with every diagnostics row (GW.md C.1)", {
+        "radii": Key("list[length]", REQUIRED, "extraction radii: code units or e.g. \"60 km\"",
+                     check=_gt(0)),
+        "l_max": Key("int", 4, "largest l of the modes", check=_ge(2)),
+        "n_theta": Key("int", 16, "Gauss-Legendre nodes in cos(theta) on each sphere",
+                       check=_ge(5)),
+        "n_phi": Key("int", 32, "uniform nodes in phi on each sphere", check=_ge(6)),
     }, needed_when=("scene.spacetime", ("bssn",)), optional=True),
     "perturbation": Table("what is added to a star's initial data (mesh scenes)", {
         "velocity_amplitude": Key("float", 0.0, "largest radial Eulerian speed added, in units "
@@ -165,9 +177,11 @@ SCHEMA = {
                            ("energy", "momentum", "baryon_number", "con2prim", "dissipation"),
                            "time series of particle scenes to compute; others are not "
                            "computed at all (a vacuum bssn scene always records its constraint "
-                           "norms, minimum lapse and ADM mass or error)",
+                           "norms, minimum lapse and ADM mass or error); quadrupole: I_ij and "
+                           "its first two time derivatives for the quadrupole-formula strain",
                            choices=("energy", "momentum", "baryon_number", "con2prim",
-                                    "dissipation", "central_density", "surface", "constraints")),
+                                    "dissipation", "central_density", "surface", "constraints",
+                                    "quadrupole")),
     }),
 }
 
@@ -201,6 +215,13 @@ def _strings(v):
     return list(v) if ok else None
 
 
+def _lengths(v):
+    if not isinstance(v, list | tuple) or not v:
+        return None
+    out = [_quantity(units.parse_length)(x) for x in v]
+    return None if any(x is None for x in out) else out
+
+
 def _quantity(parse):
     """A number in code units, or a string with a unit for `parse`."""
     return lambda v: parse(v) if isinstance(v, str) else _number(v)
@@ -212,6 +233,7 @@ _KINDS = {
     "bool": (_boolean, "true or false"),
     "str": (_string, "a string"),
     "list[str]": (_strings, 'a list of strings such as ["x", "y"]'),
+    "list[length]": (_lengths, 'a non-empty list of lengths such as [20.0, "60 km"]'),
     "time": (_quantity(units.parse_time), 'a time such as 1000.0 (code units) or "5 ms"'),
     "length": (_quantity(units.parse_length), 'a length such as 60.0 (code units) or "88.6 km"'),
 }

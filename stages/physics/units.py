@@ -15,6 +15,8 @@ G_CGS = 6.67430e-8  # Newton's constant [cm^3 g^-1 s^-2]
 GM_SUN_CGS = 1.3271244e26  # IAU 2015 nominal solar mass parameter [cm^3 s^-2]
 M_SUN_CGS = GM_SUN_CGS / G_CGS  # solar mass [g]
 AMU_CGS = 1.66053906660e-24  # atomic mass unit [g] (baryon rest mass when counting baryons)
+AU_CGS = 1.495978707e13  # astronomical unit [cm] (IAU 2012 Resolution B2, exact)
+PARSEC_CGS = AU_CGS * 648000.0 / 3.141592653589793  # parsec [cm] (IAU 2015 Resolution B2)
 
 # --- code units in cgs ---------------------------------------------------------------------
 LENGTH_CGS = GM_SUN_CGS / C_CGS**2  # [cm]      1 length unit = 1.476625 km
@@ -77,7 +79,12 @@ _DENSITY_UNITS = {
     "kg/m^3": 1e-3 / DENSITY_CGS,
 }
 _TIME_UNITS = {"": 1.0, "code": 1.0, "m": 1.0, "ms": 1.0 / TIME_MS, "s": 1e3 / TIME_MS}
-_LENGTH_UNITS = {"": 1.0, "code": 1.0, "km": 1.0 / LENGTH_KM, "cm": 1.0 / LENGTH_CGS}
+_LENGTH_UNITS = {"": 1.0, "code": 1.0, "km": 1.0 / LENGTH_KM, "cm": 1.0 / LENGTH_CGS,
+                 "pc": PARSEC_CGS / LENGTH_CGS, "kpc": 1e3 * PARSEC_CGS / LENGTH_CGS,
+                 "Mpc": 1e6 * PARSEC_CGS / LENGTH_CGS}
+
+_ANGULAR_FREQUENCY_UNITS = {"": 1.0, "code": 1.0, "1/M": 1.0, "kHz": 2.0 * 3.141592653589793 * TIME_MS,
+                            "Hz": 2.0 * 3.141592653589793 * TIME_MS * 1e-3}
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 
@@ -104,6 +111,12 @@ def parse_time(text):
     return _parse(text, _TIME_UNITS, "time")
 
 
+def parse_angular_frequency(text):
+    """'0.05' (rad per code time unit, i.e. per Msun) or '0.4 kHz' (a cyclic frequency f, so
+    omega = 2 pi f) -> angular frequency in code units."""
+    return _parse(text, _ANGULAR_FREQUENCY_UNITS, "frequency")
+
+
 def parse_length(text):
-    """'60' (code units) or '88.6 km' -> code units."""
+    """'60' (code units), '88.6 km' or '40 Mpc' (a source distance) -> code units."""
     return _parse(text, _LENGTH_UNITS, "length")

@@ -11,6 +11,9 @@ it), phase theta = 2 pi (x - t) / d, as in Alcubierre et al. 2004 (AwA):
   gauge_wave   ds^2 = -H dt^2 + H dx^2 + dy^2 + dz^2, H = 1 - A sin(theta): alpha = sqrt(H),
                gamma_xx = H, K_xx = -(pi A / d) cos(theta) / sqrt(H)   (AwA gauge wave; exact,
                for harmonic slicing and zero shift).
+  teukolsky    Teukolsky's linearised l = 2, m = 0 quadrupole wave, the time-symmetric standing
+               wave of amplitude A and width w about the origin (stages.spacetime.teukolsky):
+               an exact solution of the linearised equations, the GW extraction's test.
   puncture     Brill-Lindquist data of one black hole of mass M at the origin: gamma_ij =
                psi^4 delta_ij, psi = 1 + M / (2 r), K_ij = 0, beta = 0, and the lapse
                "precollapsed" alpha = psi^-2 (or 1).
@@ -24,10 +27,11 @@ import math
 import numpy as np
 
 from stages.spacetime import bssn_vars as bv
+from stages.spacetime import teukolsky
 
-KINDS = ("noise", "linear_wave", "gauge_wave", "puncture")
+KINDS = ("noise", "linear_wave", "gauge_wave", "teukolsky", "puncture")
 PERIODIC = ("noise", "linear_wave", "gauge_wave")  # need a periodic box
-EXACT = ("linear_wave", "gauge_wave")  # have an exact solution at every t
+EXACT = ("linear_wave", "gauge_wave", "teukolsky")  # have a (linearised) solution at every t
 
 
 def wavelength(layout):
@@ -57,6 +61,8 @@ def exact_adm(kind, p, layout, level, t):
             adm[0] = np.sqrt(H)
             adm[4] = H
             kij[0] = -math.pi * A / d * np.cos(theta) / np.sqrt(H)
+    elif kind == "teukolsky":
+        adm[4:10], kij = teukolsky.adm(t, *np.broadcast_arrays(x, y, z), A, p["width"])
     elif kind == "puncture":
         r = np.sqrt(x * x + y * y + z * z)
         psi4 = (1.0 + p["mass"] / (2.0 * r)) ** 4

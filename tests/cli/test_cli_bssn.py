@@ -108,3 +108,37 @@ def test_vacuum_refuses_initial_data_and_a_coupled_scene_needs_particles(tmp_pat
     assert r.exit_code == 2 and "give the initial particle file with --initial" in r.output
     r = invoke(analyze, ["constraints", str(tmp_path)])
     assert r.exit_code == 2 and "no diagnostics.nc" in r.output
+
+
+TEUKOLSKY = "pipelines/scenes/gw-teukolsky.toml"
+SMALL_TEUKOLSKY = ["grid.points_per_level=32", "grid.outer_boundary=8.0", "gw.radii=[3.0, 5.0]",
+                   "vacuum.width=2.0", "output.diagnostics_every=0.5"]
+
+
+def test_psi4_is_recorded_as_a_group_and_a_restart_continues_it(tmp_path):
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    base = [TEUKOLSKY, *SMALL_TEUKOLSKY, "output.checkpoint_every=1.0"]
+    assert invoke(evolve, [*base, "scene.t_end=2.0", "--out", str(straight)]).exit_code == 0
+    assert invoke(evolve, [*base, "scene.t_end=1.0", "--out", str(split)]).exit_code == 0
+    r = invoke(evolve, [*base, "scene.t_end=2.0", "--out", str(split), "--restart"])
+    assert r.exit_code == 0, r.output
+    with xr.open_dataset(straight / "diagnostics.nc", group="psi4") as a, \
+            xr.open_dataset(split / "diagnostics.nc", group="psi4") as b:
+        assert a["psi4_re"].dims == ("time", "radius", "mode") and a.sizes["mode"] == 21
+        assert list(a["radius"].values) == [3.0, 5.0] and a.attrs["tetrad"] == "BCL-5.6"
+        assert list(a["l"].values[:5]) == [2] * 5 and list(a["m"].values[:5]) == [-2, -1, 0, 1, 2]
+        assert np.allclose(a["time"].values, np.arange(0.0, 2.01, 0.5))
+        assert np.array_equal(a["psi4_re"].values, b["psi4_re"].values)
+        assert np.abs(a["psi4_re"].values[:, :, 2]).max() > 0  # the (2, 0) mode is there
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["gw.radii=[7.9]"], "radii must be <="),
+    (["gw.radii=[]"], "non-empty list of lengths"),
+    (["gw.radii=[-1.0]"], "must be > 0"),
+    (["vacuum.amplitude=0.5"], "Teukolsky wave needs 0 < vacuum.amplitude < 0.01"),
+])
+def test_bad_extraction_input_is_one_sentence(tmp_path, overrides, message):
+    r = invoke(evolve, [TEUKOLSKY, *SMALL_TEUKOLSKY, *overrides, "--out", str(tmp_path / "r")])
+    assert r.exit_code == 2 and message in r.output, r.output
+    assert len(r.output.strip().splitlines()) == 1 and not (tmp_path / "r").exists()

@@ -11,6 +11,7 @@ from stages.io.grid_file import read_grid
 from stages.io.particle_file import read_particles
 from stages.io.scene import load_scene
 from stages.io.star_file import read_star
+from stages.io.timeseries import read_timeseries
 
 SCENE = "pipelines/scenes/tov-dynamic.toml"
 SMALL = ["grid.points_per_level=16", "hydro.neighbours=40", "scene.t_end=2.0",
@@ -50,7 +51,7 @@ def test_coupled_steps_keep_the_star_near_equilibrium(star, tmp_path):
 def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     def run(*args):
         return CliRunner().invoke(evolve.main, [SCENE, *SMALL, "output.checkpoint_every=0.5",
-                                                *args])
+                                                "gw.radii=[9.0]", *args])
 
     assert run("scene.t_end=1.0", "--initial", str(star), "--out", str(tmp_path / "a")).exit_code == 0
     assert run("scene.t_end=0.5", "--initial", str(star), "--out", str(tmp_path / "b")).exit_code == 0
@@ -61,6 +62,11 @@ def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     assert ta["time"] == tb["time"] and np.array_equal(pa["S"], pb["S"])
     ua, ub = (read_grid(tmp_path / d / "metric.nc")[2] for d in "ab")
     assert np.array_equal(ua, ub)
+    pa, pb = (read_timeseries(tmp_path / d / "diagnostics.nc", "psi4") for d in "ab")
+    assert pa.sizes["time"] == len(read_timeseries(tmp_path / "a" / "diagnostics.nc")["time"])
+    assert np.array_equal(pa["psi4_re"].values, pb["psi4_re"].values)
+    r = run("gw.radii=[5.0]", "--initial", str(star), "--out", str(tmp_path / "c"))
+    assert r.exit_code == 2 and "outside the star" in r.output
     (tmp_path / "b" / "metric.nc").unlink()
     r = run("--out", str(tmp_path / "b"), "--restart")
     assert r.exit_code == 2 and "no metric.nc" in r.output
