@@ -171,6 +171,12 @@ def table_gw_teukolsky(r):
     orders = ["–", *(f"{o:.2f}" for o in ex["order"])]
     for dx, e, o, k in zip(ex["dx"], ex["relative_error"], orders, ex["other_modes"], strict=True):
         lines.append(f"| {dx:g} | {e:.2e} | {o} | {k:.1e} |")
+    lines += ["", "Sphere resolution on the finest mesh (n_phi = 2 n_theta), change of psi4^20 "
+              "against n_theta = 24: " + ", ".join(
+                  f"{n}: {c:.1e}" for n, c in zip(ex["sphere_n_theta"], ex["sphere_change"],
+                                                  strict=True))
+              + " (Gauss-Legendre nodes are exact for the band-limited field; what is left is the "
+              "interpolant's own high-l content, far below the mesh's error)."]
     lines += ["", "Evolved (BSSN, RK4, 1+log, zero shift), psi4^20 against the linearised solution "
               "over the whole record, per extraction radius:", "",
               "| dx | r | max error / peak | amplitude error | time shift [M] | wall [s] |",

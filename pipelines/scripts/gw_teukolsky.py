@@ -69,8 +69,15 @@ def extraction(a, w, r=6.0, points=(32, 64, 128)):
         errors.append(float(abs(modes[I20] - ref) / abs(ref)))
         leakage.append(float(np.abs(np.delete(modes, I20)).max() / abs(ref)))
         dxs.append(lay.dx(0))
+    # the sphere's resolution on the finest mesh: Gauss-Legendre nodes integrate band-limited
+    # fields exactly, so the change with n_theta is the interpolant's high-l content
+    sphere = {n_t: complex(Extraction(lay, [r], n_theta=n_t, n_phi=2 * n_t)(u)[0][I20])
+              for n_t in (8, 12, 16, 24)}
+    best = sphere[24]
     return {"radius": r, "t": t, "dx": dxs, "relative_error": errors, "order": _order(errors, dxs),
-            "other_modes": leakage}
+            "other_modes": leakage,
+            "sphere_n_theta": list(sphere)[:-1],
+            "sphere_change": [float(abs(v - best) / abs(best)) for v in list(sphere.values())[:-1]]}
 
 
 def _shift(t, num, ref_spline):

@@ -224,9 +224,9 @@ class Sphere:
         raise UserInputError(f"the extraction radius {radius:g} does not fit the mesh: level 0 "
                              f"reaches {layout.half_width(0):g}, so radii must be <= {largest:g}")
 
-    def samples(self, u_level, fd_order):
-        """psi4 at the sphere's nodes (n_theta * n_phi,) from the level's BSSN array."""
-        vals = psi4_at(physical_fields(u_level), self.points, self.origin, self.dx, fd_order)
+    def samples(self, fields, fd_order):
+        """psi4 at the sphere's nodes (n_theta * n_phi,) from the level's physical_fields."""
+        vals = psi4_at(fields, self.points, self.origin, self.dx, fd_order)
         p = vals[self.inverse]
         p = np.where(self.conj, np.conj(p), p)
         wx, wy, wz = self.weights
@@ -249,5 +249,6 @@ class Extraction:
 
     def __call__(self, u):
         """(radii, modes) complex psi4^{lm}(r) of the state u (levels, NVAR, ...)."""
-        samples = np.array([s.samples(u[s.level], self.fd_order) for s in self.spheres])
+        fields = {lev: physical_fields(u[lev]) for lev in {s.level for s in self.spheres}}
+        samples = np.array([s.samples(fields[s.level], self.fd_order) for s in self.spheres])
         return decompose(samples, -2, self.l_max, self.n_theta, self.n_phi)
