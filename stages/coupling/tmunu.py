@@ -94,14 +94,11 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, images=True):
     pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
     if images:
         pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
-    out = layout.empty(10)
-    totals = {}
-    for level in range(layout.levels):
-        grid, _, counters = lre_mood.map_to_mesh(layout, level, pos, vals, vol, hh,
-                                                 p_max=p_max, positive=(0,))
-        out[level] = grid
-        for k, c in counters.items():
-            totals[k] = totals.get(k, 0) + c
+    # every level's points in one LRE-MOOD call: one tree and one pass for the whole mesh
+    points = np.concatenate([np.stack(np.broadcast_arrays(*layout.coordinates(level)),
+                                      axis=-1).reshape(-1, 3) for level in range(layout.levels)])
+    est, _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points, p_max=p_max, positive=(0,))
+    out = np.ascontiguousarray(est.T.reshape(10, layout.levels, *layout.shape).swapaxes(0, 1))
     return out, totals
 
 
