@@ -67,6 +67,57 @@ def frequency_code_to_khz(omega):
     return omega / (2.0 * 3.141592653589793 * TIME_CGS * 1e3)
 
 
+# --- LORENE's units (Debian 2016 build, Lorene/C++/Include/unites.h) -------------------------
+# LORENE works in SI-based units with its own G, c and Msun. Its "Msun" in geometric units is
+# L_LORENE = G msol / c^2 = 1476.5813 m, not our 1476.6250 m: a LORENE solution is converted
+# with LORENE's own constants, so that G = c = M(LORENE Msun) = 1 holds exactly and LORENE's
+# masses in Msun (M_ADM, M_b) are our code masses unchanged. The two Msun differ by 3e-5.
+LORENE_G_SI = 6.6738e-11  # [m^3 kg^-1 s^-2]
+LORENE_C_SI = 2.99792458e8  # [m/s]
+LORENE_MSOL_SI = 1.9885e30  # [kg]
+LORENE_RHONUC_SI = 1.66e17  # [kg/m^3] rho_nuc, also m_b n_nuc with m_b = 1.66e-27 kg
+LORENE_LENGTH_M = LORENE_G_SI * LORENE_MSOL_SI / LORENE_C_SI**2  # code length [m] in LORENE's eyes
+LORENE_TIME_S = LORENE_LENGTH_M / LORENE_C_SI
+LORENE_DENSITY_SI = LORENE_MSOL_SI / LORENE_LENGTH_M**3  # code density [kg/m^3]
+
+
+def lorene_km_to_code(x_km):
+    """LORENE's km (coordinates, radii, separation) to code lengths."""
+    return x_km * 1e3 / LORENE_LENGTH_M
+
+
+def code_to_lorene_km(x):
+    return x * LORENE_LENGTH_M / 1e3
+
+
+def lorene_density_to_code(rho_si):
+    """LORENE's baryon rest-mass density [kg/m^3] to code units."""
+    return rho_si / LORENE_DENSITY_SI
+
+
+def lorene_curvature_to_code(k_per_km):
+    """LORENE's extrinsic curvature [c/km] to code units (1/length)."""
+    return k_per_km * LORENE_LENGTH_M / 1e3
+
+
+def lorene_omega_to_code(omega_rad_s):
+    return omega_rad_s * LORENE_TIME_S
+
+
+def code_to_lorene_omega(omega):
+    return omega / LORENE_TIME_S
+
+
+def lorene_kappa_to_K(kappa, gamma):
+    """LORENE's polytropic constant kappa [rho_nuc c^2 / n_nuc^gamma] (mean particle mass m_b,
+    so n / n_nuc = rho / rho_nuc) to K of P = K rho^gamma in code units."""
+    return kappa * (LORENE_RHONUC_SI / LORENE_DENSITY_SI) ** (1.0 - gamma)
+
+
+def K_to_lorene_kappa(K, gamma):
+    return K * (LORENE_RHONUC_SI / LORENE_DENSITY_SI) ** (gamma - 1.0)
+
+
 # --- quantities with units given on the command line ---------------------------------------
 _DENSITY_UNITS = {
     "": 1.0,

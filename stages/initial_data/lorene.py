@@ -1,0 +1,348 @@
+"""LORENE binary neutron stars: parameter files, the Bin_star driver, and reading its output.
+
+LORENE's Bin_star codes (`init_bin`, `coal`; Gourgoulhon et al. 2001, PRD 63, 064029;
+Taniguchi & Gourgoulhon 2002, PRD 66, 104019; METHOD.md 9.3) compute quasi-equilibrium
+irrotational or corotating binaries in the conformally flat (IWM) approximation. LORENE is
+GPL-2 and optional: everything that links it lives in the separately licensed `lorene/`
+directory (the driver plus `bns_export`, which evaluates a `resu.d` at given points); this
+module only writes text parameter files, runs those programs as subprocesses and reads the
+raw float64 files they write. Unit conversions are in `stages/physics/units.py` (LORENE
+section) and nowhere else.
+
+LORENE's frame: star 1 on the negative x axis, star 2 on the positive one, orbital angular
+momentum along +z. The exported shift is LORENE's N^i, which has the opposite sign of the
+standard 3+1 shift: beta^i = -N^i.
+"""
+
+import math
+import os
+import re
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stages.errors import UserInputError
+from stages.physics import units
+
+# Collocation points (nr, nt, np) per domain for --resolution nr; 4 domains, 1 inside the star
+# (LORENE's Bin_star parameter sets: 9x7x4 test, 17x13x12, 25x17x16, 33x25x24 production).
+RESOLUTIONS = {9: (9, 7, 4), 17: (17, 13, 12), 25: (25, 17, 16), 33: (33, 25, 24)}
+DOMAIN_BOUNDS = (0.0, 1.0, 1.5, 2.5)  # inner radii of the domains, in stellar radii
+
+INSTALL_HINT = ("LORENE is not installed: on Debian/Ubuntu run 'apt-get install liblorene-dev "
+                "lorene-codes-src liblorene-export-debian0 gfortran g++ make' and then "
+                "'make -C lorene'")
+
+# Fields written by bns_export, in its order.
+EXPORT_FIELDS = ("nnn", "beta_x", "beta_y", "beta_z",
+                 "g_xx", "g_xy", "g_xz", "g_yy", "g_yz", "g_zz",
+                 "k_xx", "k_xy", "k_xz", "k_yy", "k_yz", "k_zz",
+                 "nbar", "ener_spec", "u_euler_x", "u_euler_y", "u_euler_z")
+
+
+@dataclass(frozen=True)
+class BinaryRequest:
+    """A polytropic equal- or unequal-mass binary for LORENE's Bin_star driver.
+
+    K and gamma: P = K rho^gamma in code units; baryon masses in Msun; separation: coordinate
+    distance between the density maxima in km (LORENE's km)."""
+
+    K: float
+    gamma: float
+    baryon_mass: tuple  # (star 1, star 2) [Msun]
+    separation_km: float
+    irrotational: bool = True
+    resolution: int = 17
+    max_steps: int = 400
+    threshold: float = 1e-7  # relative change of the enthalpy that ends coal's iteration
+
+    def __post_init__(self):
+        if self.resolution not in RESOLUTIONS:
+            raise UserInputError(f"--resolution must be one of {', '.join(map(str, RESOLUTIONS))} "
+                                 f"radial points per domain, not {self.resolution}")
+        if not (self.K > 0 and 1.0 < self.gamma < 4.0):
+            raise UserInputError(f"LORENE's polytrope needs K > 0 and 1 < gamma < 4 "
+                                 f"(got K = {self.K:g}, gamma = {self.gamma:g})")
+        if any(not (m > 0) for m in self.baryon_mass):
+            raise UserInputError("the baryon masses must be positive numbers of Msun")
+        if not (self.separation_km > 0):
+            raise UserInputError("the separation must be a positive length")
+
+    @property
+    def kappa(self):
+        """LORENE's kappa [rho_nuc c^2 / n_nuc^gamma]."""
+        return units.K_to_lorene_kappa(self.K, self.gamma)
+
+
+def _eos_file(req):
+    return (f"1\tType of the EOS (cf. documentation of Eos::eos_from_file)\n"
+            f"Polytrope\n"
+            f"{req.gamma!r}\tadiabatic index gamma\n"
+            f"{req.kappa!r}\tpressure coefficient kappa [rho_nuc c^2 / n_nuc^gamma]\n"
+            f"1.\tmean particle mass [m_b]\n")
+
+
+def _grid_file(req):
+    nr, nt, nph = RESOLUTIONS[req.resolution]
+    lines = ["# Multi-grid parameters", "#######################",
+             f"{len(DOMAIN_BOUNDS)}\tnz: total number of domains",
+             "1\tnzet: number of domains inside the star",
+             f"{nt}\tnt: number of points in theta (the same in each domain)",
+             f"{nph}\tnp: number of points in phi   (the same in each domain)",
+             "# Number of points in r and (initial) inner boundary of each domain:"]
+    lines += [f"{nr}\t{b!r}\t<- nr & min(r) in domain {i}" for i, b in enumerate(DOMAIN_BOUNDS)]
+    return "\n".join(lines) + "\n"
+
+
+def _init_file(req, enthalpy):
+    rot = 1 if req.irrotational else 0
+    return ("# Physical parameters for the binary initial conditions\n"
+            "#######################################################\n"
+            "1\t<- 1 for a relativistic computation, 0 for a Newtonian one\n"
+            f"{req.separation_km!r}\t<- coordinate distance between the two stellar centers [km]\n"
+            f"{enthalpy[0]!r}\t<- initial central enthalpy of star 1\n"
+            f"{rot}\t<- rotational state of star 1 : 1 = irrotational, 0 = corotating\n"
+            f"{enthalpy[1]!r}\t<- initial central enthalpy of star 2\n"
+            f"{rot}\t<- rotational state of star 2 : 1 = irrotational, 0 = corotating\n")
+
+
+# coal's parameters (the order is fixed by coal.C); the values are those of LORENE's
+# Parameters/Akmal_irrot sets, with mer_masse = 20 so that the baryon masses converge.
+_COAL = (("relax", "0.5", "Relaxation factor in the main iteration"),
+         ("mermax_eqb", "1", "Maximum number of steps in Etoile_bin::equilibrium"),
+         ("prompt", "1", "1 if no pause during the computation"),
+         ("graph", "0", "1 if graphical outputs during the computation"),
+         ("seuil", None, "Threshold on the enthalpy relative change for ending the computation"),
+         ("fmer_stop", "2", "Step interval between pauses in the main iteration"),
+         ("fmer_save", "5", "Step interval between safeguards of the whole configuration"),
+         ("mermax_poisson", "4", "Maximum number of steps in Map_et::poisson"),
+         ("relax_poisson", "1.5", "Relaxation factor in Map_et::poisson"),
+         ("mermax_potvit", "4", "Maximum number of steps in Map_radial::poisson_compact"),
+         ("relax_potvit", "0.5", "Relaxation factor in Map_radial::poisson_compact"),
+         ("mer_masse", "20", "Step from which the baryon mass is forced to converge"),
+         ("aexp_masse", "0.5", "Exponent for the increase factor of the central enthalpy"),
+         ("fmer_udp_met", "8", "Step interval between metric updates"),
+         ("ind_rel_met", "1", "1 if relaxation of the metric, 0 if not"),
+         ("relax_met", "0.65", "Relaxation factor of the metric (used only if ind_rel_met=1)"),
+         ("relax_omeg", "0.75", "Relaxation factor on Omega (orbital angular velocity)"),
+         ("fact_omeg_min", "0.7", "fact_omeg_min * omega = low bound in the omega search"),
+         ("fact_omeg_max", "1.3", "fact_omeg_max * omega = high bound in the omega search"),
+         ("thres_adapt1", "0.", "threshold on dH/dr for the adaptation of the mapping in star 1"),
+         ("thres_adapt2", "0.", "threshold on dH/dr for the adaptation of the mapping in star 2"),
+         ("reduce_shift", "0.6", "factor by which the initial analytical shift is reduced"))
+
+
+def _coal_file(req):
+    lines = ["# Parameters for the binary equilibrium computation by coal",
+             "###################################################################",
+             "ini.d",
+             "1.\tfact_separ : Factor by which the initial separation is multiplied",
+             f"{req.baryon_mass[0]!r}\tmbar_voulue[0] : Baryon mass required for star 1 [M_sol]",
+             f"{req.baryon_mass[1]!r}\tmbar_voulue[1] : Baryon mass required for star 2 [M_sol]",
+             "###################################################################",
+             f"{req.max_steps}\tmermax : Maximum number of steps in the main iteration"]
+    for name, value, what in _COAL:
+        value = repr(req.threshold) if name == "seuil" else value
+        lines.append(f"{value}\t{name} : {what}")
+    return "\n".join(lines) + "\n"
+
+
+def initial_enthalpy(K, gamma, baryon_mass):
+    """Central log-enthalpy H_c = ln(1 + gamma/(gamma-1) K rho_c^(gamma-1)) of the isolated TOV
+    star of this baryon mass: init_bin's starting guess (coal then adjusts it)."""
+    from scipy.optimize import brentq
+
+    from stages.initial_data import tov
+    from stages.physics.eos import make_eos
+
+    eos = make_eos("polytrope", K=K, gamma=gamma)
+    m_max, rc_max, _ = tov.maximum_mass(eos)
+    mb_max = tov.tov_figures(eos, rc_max)[1]
+    if baryon_mass >= mb_max:
+        raise UserInputError(f"no stable star of this polytrope has a baryon mass of "
+                             f"{baryon_mass:g} Msun (the most massive one has {mb_max:.4f})")
+    rc = brentq(lambda r: tov.tov_figures(eos, r)[1] - baryon_mass, 1e-7, rc_max, xtol=1e-14)
+    star = tov.solve_tov(eos, rc)
+    return math.log1p(gamma / (gamma - 1.0) * K * rc ** (gamma - 1.0)), star
+
+
+def parameter_files(req):
+    """{file name: text} of LORENE's Bin_star parameter files, and the isolated-star radii [km]
+    (areal R of the TOV star of each baryon mass) used to refuse touching stars."""
+    h, radii = [], []
+    for mb in req.baryon_mass:
+        hc, star = initial_enthalpy(req.K, req.gamma, mb)
+        h.append(hc)
+        radii.append(units.code_to_lorene_km(star.R_iso))
+    if req.separation_km <= 1.1 * (radii[0] + radii[1]):
+        raise UserInputError(f"at a separation of {req.separation_km:g} km the stars (isotropic "
+                             f"radii {radii[0]:.2f} and {radii[1]:.2f} km) touch or nearly "
+                             f"touch: use more than {1.1 * (radii[0] + radii[1]):.1f} km")
+    eos, grid = _eos_file(req), _grid_file(req)
+    return {"par_eos1.d": eos, "par_eos2.d": eos, "par_grid1.d": grid, "par_grid2.d": grid,
+            "par_init.d": _init_file(req, h), "parcoal.d": _coal_file(req)}, radii
+
+
+# --- programs --------------------------------------------------------------------------------
+
+def lorene_dir():
+    """The GPL bridge directory (repository's lorene/, or $SPHINCS_LORENE_DIR)."""
+    env = os.environ.get("SPHINCS_LORENE_DIR")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "lorene"
+
+
+def lorene_installed():
+    """None if LORENE's libraries and Bin_star sources are present, else the reason."""
+    home = Path(os.environ.get("HOME_LORENE", "/usr/lib/x86_64-linux-gnu/lorene"))
+    if not (home / "Lib").is_dir() or not Path("/usr/share/lorene/Codes/Bin_star/coal.C").exists():
+        return INSTALL_HINT
+    if shutil.which("make") is None or shutil.which("g++") is None:
+        return INSTALL_HINT
+    return None
+
+
+def programs():
+    """Paths of init_bin, coal and bns_export, building them (make -C lorene) on first use."""
+    base = lorene_dir()
+    paths = {name: base / "build" / name for name in ("init_bin", "coal", "bns_export")}
+    if all(p.exists() for p in paths.values()):
+        return paths
+    reason = lorene_installed()
+    if reason:
+        raise UserInputError(reason)
+    res = subprocess.run(["make", "-s", "-C", str(base)], capture_output=True, text=True)
+    if res.returncode != 0 or not all(p.exists() for p in paths.values()):
+        last = (res.stderr.strip().splitlines() or ["no output"])[-1]
+        raise UserInputError(f"building the LORENE bridge (make -C {base}) failed: {last}")
+    return paths
+
+
+_STEP = re.compile(r"^step = (\d+)\s+diff_ent \(1\) \(2\) \(1\)<->\(2\) :\s*(\S+)")
+
+
+def run_bin_star(req, workdir, progress=None):
+    """Write the parameter files into `workdir`, run init_bin and coal there, and return the
+    path of resu.d, the figures of calcul.d and the wall time. progress(step, max, diff_ent)."""
+    workdir = Path(workdir)
+    files, radii = parameter_files(req)
+    exe = programs()
+    workdir.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (workdir / name).write_text(text)
+    t0 = time.perf_counter()
+    with open(workdir / "init_bin.log", "w") as log:
+        res = subprocess.run([str(exe["init_bin"])], cwd=workdir, stdout=log, stderr=subprocess.STDOUT,
+                             stdin=subprocess.DEVNULL)
+    if res.returncode != 0 or not (workdir / "ini.d").exists():
+        raise UserInputError(f"LORENE's init_bin failed (exit {res.returncode}); see "
+                             f"{workdir / 'init_bin.log'}")
+    with open(workdir / "coal.log", "w") as log:
+        proc = subprocess.Popen([str(exe["coal"])], cwd=workdir, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True,
+                                errors="replace")
+        for line in proc.stdout:
+            log.write(line)
+            m = _STEP.match(line)
+            if m and progress is not None:
+                progress(int(m.group(1)), req.max_steps, float(m.group(2)))
+        rc = proc.wait()
+    if rc != 0 or not (workdir / "resu.d").exists():
+        raise UserInputError(f"LORENE's coal failed (exit {rc}); see {workdir / 'coal.log'}")
+    figures = read_calcul(workdir / "calcul.d")
+    figures["wall_seconds"] = time.perf_counter() - t0
+    figures["isolated_radius_km"] = radii
+    return workdir / "resu.d", figures
+
+
+def read_calcul(path):
+    """Omega, the virial errors and the step count from coal's calcul.d."""
+    text = Path(path).read_text(errors="replace")
+    out = {}
+    pats = {"omega_rad_s": r"Omega = (\S+) rad/s", "half_adm_mass": r"1/2 ADM mass :\s+(\S+)",
+            "angular_momentum": r"Total angular momentum :\s+(\S+)",
+            "steps": r"Number of steps : (\d+)", "virial_M": r"VE\(M\)=\s*(\S+)",
+            "virial_GB": r"VE\(GB\)=\s*(\S+)", "virial_FUS": r"VE\(FUS\)=\s*(\S+)",
+            "separation_km": r"Coordinate separation : (\S+) km"}
+    for key, pat in pats.items():
+        m = re.search(pat, text)
+        if m:
+            out[key] = float(m.group(1))
+    return out
+
+
+# --- reading a solution at points --------------------------------------------------------------
+
+def check_resu(path):
+    """Refuse a missing file or one that is not a LORENE Bin_star resu.d, by its header: the step
+    count (native int), then Mg3d's number of domains (1..50) and radial points (1..257),
+    which LORENE writes big-endian."""
+    p = Path(path)
+    if not p.is_file():
+        raise UserInputError(f"{path} does not exist")
+    head = p.read_bytes()[:12]
+    if len(head) < 12:
+        raise UserInputError(f"{path} is not a LORENE binary (resu.d) file: it is too short")
+    mer = int(np.frombuffer(head[:4], dtype="<i4")[0])
+    nz, nr0 = (int(v) for v in np.frombuffer(head[4:], dtype=">i4"))
+    if not (0 <= mer < 10**7 and 1 <= nz <= 50 and 1 <= nr0 <= 257):
+        raise UserInputError(f"{path} is not a LORENE Bin_star resu.d file (its header reads "
+                             f"step {mer}, {nz} domains)")
+
+
+def evaluate(resu, x_code, workdir):
+    """Evaluate the LORENE solution `resu` at points x_code (N,3) in code units.
+
+    Returns (fields, figures): fields in code units with the standard 3+1 signs
+    (alpha, beta^i = -N^i, gamma_ij, K_ij, rho (baryon rest-mass density), eps, U^i the
+    Eulerian velocity); figures: LORENE's global numbers in its units (km, rad/s, Msun)."""
+    check_resu(resu)
+    exe = programs()["bns_export"]
+    workdir = Path(workdir)
+    x_km = units.code_to_lorene_km(np.ascontiguousarray(x_code, dtype=np.float64))
+    n = len(x_km)
+    pts = workdir / "points.bin"
+    with open(pts, "wb") as f:
+        np.array([n], dtype="<i8").tofile(f)
+        for d in range(3):
+            np.ascontiguousarray(x_km[:, d]).astype("<f8").tofile(f)
+    out = workdir / "fields"
+    res = subprocess.run([str(exe), str(Path(resu).resolve()), str(pts), str(out)],
+                         capture_output=True, text=True)
+    if res.returncode != 0:
+        why = (res.stderr.strip().splitlines() or [f"exit status {res.returncode}"])[-1]
+        raise UserInputError(f"LORENE could not read {resu} as a Bin_NS solution ({why})")
+    raw = np.fromfile(f"{out}.bin", dtype="<f8").reshape(len(EXPORT_FIELDS), n)
+    figures = {}
+    for line in Path(f"{out}.txt").read_text().splitlines():
+        key, value = line.split(" ", 1)
+        figures[key] = value.strip('"') if value.startswith('"') else float(value)
+    return convert_fields(dict(zip(EXPORT_FIELDS, raw, strict=True))), figures
+
+
+def convert_fields(raw):
+    """bns_export's fields (LORENE units and signs) -> code units, standard signs."""
+    f = {"alpha": raw["nnn"]}
+    for d in "xyz":
+        f[f"beta_{d}"] = -raw[f"beta_{d}"]
+        f[f"U_{d}"] = raw[f"u_euler_{d}"]
+    for c in ("xx", "xy", "xz", "yy", "yz", "zz"):
+        f[f"gamma_{c}"] = raw[f"g_{c}"]
+        f[f"K_{c}"] = units.lorene_curvature_to_code(raw[f"k_{c}"])
+    f["rho"] = units.lorene_density_to_code(raw["nbar"])
+    f["eps"] = np.where(f["rho"] > 0.0, raw["ener_spec"], 0.0)
+    return f
+
+
+def figures_in_code_units(fig):
+    """LORENE's global figures (km, rad/s, Msun, G Msun^2/c) in code units."""
+    return {"omega": units.lorene_omega_to_code(fig["omega"]),
+            "separation": units.lorene_km_to_code(fig["dist"]),
+            "baryon_mass": [fig["mass1_b"], fig["mass2_b"]],
+            "adm_mass": fig["mass_adm"], "angular_momentum": fig["angu_mom"],
+            "K": [units.lorene_kappa_to_K(fig["kappa_poly1"], fig["gamma_poly1"]),
+                  units.lorene_kappa_to_K(fig["kappa_poly2"], fig["gamma_poly2"])],
+            "gamma": [fig["gamma_poly1"], fig["gamma_poly2"]]}
