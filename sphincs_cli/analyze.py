@@ -23,7 +23,21 @@ def main():
 @guarded
 def id_cmd(star_file, plot, as_json):
     """Report the figures of an initial-data (star) file and, when it has particles, how well
-    they reproduce the star (errors as fractions, not percent)."""
+    they reproduce the star (errors as fractions, not percent). A binary's grid file from
+    `sphincs-id bns` gets the checks of the imported data: Hamiltonian and momentum constraints
+    with the LORENE matter (and in vacuum, for scale), baryon mass per star, ADM mass and J
+    against LORENE's values."""
+    if _is_bns_grid(star_file):
+        from stages.initial_data.lorene import check_report
+        from stages.io.grid_file import read_grid
+
+        layout, fields, data, attrs = read_grid(star_file)
+        report = check_report(layout, data, attrs)
+        if as_json:
+            print_json(report)
+        else:
+            _print_nested(report)
+        return
     record = read_star(star_file)
     star = TOVStar.from_record(record)
     particles = record["particles"]
@@ -44,6 +58,18 @@ def id_cmd(star_file, plot, as_json):
         print_json(report)
         return
     _print_nested(report)
+
+
+def _is_bns_grid(path):
+    """A sphincs grid file written by `sphincs-id bns` (netCDF attributes), without raising."""
+    try:
+        import netCDF4
+
+        with netCDF4.Dataset(path) as nc:
+            return (getattr(nc, "format", None) == "sphincs-grid"
+                    and getattr(nc, "initial_data", None) == "lorene_bin_ns")
+    except (OSError, RuntimeError, ValueError):
+        return False
 
 
 def _print_nested(obj, indent=0):

@@ -285,3 +285,105 @@ def eos_cmd(names, as_json):
         c = "-" if r["rho_causal_cgs"] is None else f"{r['rho_causal_cgs']:.4e}"
         click.echo(f"{name:8} {c:>18} {r['M_max']:8.4f} "
                    f"{units.density_code_to_cgs(r['rho_c_max']):17.4e}  {r['causal_at_M_max']}")
+
+
+@main.command("bns")
+@click.option("--lorene", "resu", type=click.Path(dir_okay=False), default=None,
+              help="import this LORENE Bin_star solution (resu.d) instead of computing one.")
+@eos_options
+@click.option("--baryon-mass", default="1.625", show_default=True,
+              help="baryon mass of each star [Msun], or 'M1,M2'.")
+@click.option("--separation", default="45km", show_default=True,
+              help="coordinate distance between the density maxima, e.g. '45km' (code units "
+                   "without a unit).")
+@click.option("--irrotational/--corotating", default=True, show_default=True,
+              help="the stars' rotational state (LORENE's Bin_star).")
+@click.option("--resolution", type=int, default=17, show_default=True,
+              help="LORENE's radial collocation points per domain: 9 (smoke test), 17, 25 or 33.")
+@click.option("--workdir", type=click.Path(file_okay=False), default=None,
+              help="where LORENE runs and keeps its files (default: OUTPUT with .lorene).")
+@click.option("--levels", type=int, default=None,
+              help="mesh levels (default: as many as keep the finest around both stars).")
+@click.option("--points", type=int, default=64, show_default=True,
+              help="interior points per direction on each level (a multiple of 4).")
+@click.option("--outer", default=None,
+              help="half-width of the coarsest level, e.g. '180km' (default 4 separations).")
+@click.option("--symmetry", type=click.Choice(["none", "bitant"]), default="bitant",
+              show_default=True, help="mesh symmetry; LORENE's binaries are symmetric in z.")
+@click.option("--check/--no-check", default=True, show_default=True,
+              help="compute the constraints, masses and J of the imported data.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+              help="write the grid file (NetCDF, one group per level) here.")
+@click.option("--json", "as_json", is_flag=True, help="print one JSON object.")
+@guarded
+def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, separation,
+            irrotational, resolution, workdir, levels, points, outer, symmetry, check, output,
+            as_json):
+    """Binary neutron stars from LORENE (Gourgoulhon et al. 2001, PRD 63, 064029) on the mesh.
+
+    Either imports --lorene resu.d, or writes LORENE's Bin_star parameter files for a
+    polytrope (--K, --gamma in code units, G = c = Msun = 1), runs init_bin and coal in the
+    work directory and imports their result. The grid file holds, on every level (ghosts
+    included), the lapse, the shift (beta^i = -N^i of LORENE), gamma_ij, K_ij and the fluid
+    (rho, eps, Eulerian U^i); its attributes hold LORENE's Omega, M_ADM, J and baryon masses.
+    With --check (default), reports the Hamiltonian and momentum constraints with the LORENE
+    matter, the baryon mass per star, the ADM mass and J against LORENE's (as in
+    `sphincs-analyze id`). LORENE (GPL-2) runs as separate programs built in lorene/.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from stages.initial_data import lorene
+    from stages.io.grid_file import write_grid
+
+    summary = {}
+    if resu is None:
+        if eos_name.lower() != "polytrope":
+            raise UserInputError(f"LORENE's Bin_star driver is run here only for a polytrope, not "
+                                 f"'{eos_name}'; compute other EOSs with LORENE and pass --lorene")
+        eos = eos_from_options(eos_name, K, gamma, gamma_th, log10_p1, gammas)
+        masses = [float(m) for m in baryon_mass.split(",")] if baryon_mass else []
+        if len(masses) == 1:
+            masses *= 2
+        if len(masses) != 2:
+            raise UserInputError(f"--baryon-mass takes one or two masses, not '{baryon_mass}'")
+        req = lorene.BinaryRequest(K=eos.params["K"], gamma=eos.params["gamma"],
+                                   baryon_mass=tuple(masses),
+                                   separation_km=units.code_to_km(units.parse_length(separation)),
+                                   irrotational=irrotational, resolution=resolution)
+        wd = Path(workdir or str(Path(output).with_suffix("")) + ".lorene")
+        progress = Progress("LORENE coal step")
+        resu, figs = lorene.run_bin_star(
+            req, wd, lambda i, n, d: progress(min(i, n), n, f"relative enthalpy change {d:.2e}"))
+        progress.done()
+        summary["lorene_run"] = figs
+    outer_code = None if outer is None else units.parse_length(outer)
+    with tempfile.TemporaryDirectory() as tmp:
+        layout, data, fig = lorene.import_grid(resu, tmp, levels=levels, points=points,
+                                               outer=outer_code, symmetry=symmetry)
+    from stages.initial_data.bns import BNS_FIELDS
+
+    attrs = lorene.grid_attrs(fig, resu)
+    write_grid(output, layout, BNS_FIELDS, data, attrs)
+    summary |= {"output": output, "levels": layout.levels, "shape": list(layout.shape),
+                "outer": layout.outer, "finest_dx": layout.dx(layout.levels - 1),
+                "lorene": {k: fig[k] for k in ("omega", "mass_adm", "angu_mom", "mass1_b",
+                                               "mass2_b", "dist")}}
+    if check:
+        summary["checks"] = lorene.check_report(layout, data, attrs)
+    if as_json:
+        print_json(summary)
+        return
+    lo = summary["lorene"]
+    click.echo(f"LORENE binary: Omega {lo['omega']:.6g} rad/s, M_ADM {lo['mass_adm']:.6f} Msun, "
+               f"J {lo['angu_mom']:.6f} G Msun^2/c, separation {lo['dist']:.4g} km")
+    click.echo(f"wrote {layout.levels} levels of {layout.shape} points (finest dx "
+               f"{summary['finest_dx']:.4g}) to {output}")
+    if check:
+        c = summary["checks"]
+        n = c["constraints"]
+        click.echo(f"  H_L2 {n['lorene_matter']['H_L2']:.3e} (vacuum {n['vacuum']['H_L2']:.3e}), "
+                   f"M_L2 {n['lorene_matter']['M_L2']:.3e} (vacuum {n['vacuum']['M_L2']:.3e})")
+        click.echo(f"  baryon masses {c['baryon_mass'][0]:.6f}, {c['baryon_mass'][1]:.6f} Msun; "
+                   f"M_ADM {c['adm_mass_volume']:.6f} (surface {c['adm_mass_surface']:.6f}); "
+                   f"J {c['J']:.6f}")

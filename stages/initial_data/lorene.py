@@ -346,3 +346,80 @@ def figures_in_code_units(fig):
             "K": [units.lorene_kappa_to_K(fig["kappa_poly1"], fig["gamma_poly1"]),
                   units.lorene_kappa_to_K(fig["kappa_poly2"], fig["gamma_poly2"])],
             "gamma": [fig["gamma_poly1"], fig["gamma_poly2"]]}
+
+
+# --- the solution on the nested mesh -----------------------------------------------------------
+
+def default_layout(fig, levels=None, points=64, outer=None, symmetry="bitant"):
+    """A mesh for a LORENE binary: outer boundary 4 separations (code units unless given), and
+    as many levels as keep the finest one around both stars with a margin of a quarter radius."""
+    from stages.spacetime.mesh import MeshLayout
+
+    sep = units.lorene_km_to_code(fig["dist"])
+    radius = units.lorene_km_to_code(max(fig["rad1_x_opp"], fig["rad2_x_opp"],
+                                         fig["rad1_x_comp"], fig["rad2_x_comp"]))
+    outer = 4.0 * sep if outer is None else outer
+    reach = 0.5 * units.lorene_km_to_code(fig["dist_mass"]) + 1.25 * radius
+    if outer <= reach:
+        raise UserInputError(f"the outer boundary ({outer:.4g}) must lie outside the stars, "
+                             f"beyond {reach:.4g} from the centre")
+    if levels is None:
+        levels = 1
+        while outer / 2.0**levels >= reach:
+            levels += 1
+    return MeshLayout(levels=levels, points=points, outer=outer, symmetry=symmetry)
+
+
+def import_grid(resu, workdir, layout=None, **layout_options):
+    """(layout, data (levels, len(bns.BNS_FIELDS), ...), LORENE's figures) of `resu` sampled on
+    every level of the mesh (default_layout unless `layout` is given)."""
+    from stages.initial_data import bns
+
+    _, fig = evaluate(resu, np.zeros((1, 3)), workdir)
+    if fig["gamma_poly1"] == 0.0 or fig["gamma_poly2"] == 0.0:
+        raise UserInputError(f"{resu} uses a non-polytropic EOS ({fig['eos_name1']}); only "
+                             f"LORENE polytropes are imported")
+    if fig["gamma_poly1"] != fig["gamma_poly2"] or fig["kappa_poly1"] != fig["kappa_poly2"]:
+        raise UserInputError(f"{resu} has two different EOSs; only a common polytrope is imported")
+    layout = layout or default_layout(fig, **layout_options)
+    data = bns.sample_on_mesh(layout, lambda x: evaluate(resu, x, workdir)[0])
+    return layout, data, fig
+
+
+def grid_attrs(fig, resu):
+    """Root attributes of a LORENE grid file: what it is, its EOS in code units, LORENE's figures."""
+    code = figures_in_code_units(fig)
+    attrs = {"initial_data": "lorene_bin_ns", "lorene_resu": str(resu),
+             "eos_kind": "polytrope", "eos_K": code["K"][0], "eos_gamma": code["gamma"][0],
+             "lorene_omega_code": code["omega"], "lorene_separation_code": code["separation"]}
+    for key, value in fig.items():
+        if key != "npoints":
+            attrs[f"lorene_{key}"] = value
+    return attrs
+
+
+def check_report(layout, data, attrs, fd_order=4):
+    """The checks of a LORENE grid (bns.constraint_check, bns.integrals) against LORENE's own
+    figures: constraint norms with and without the matter, baryon mass per star, ADM mass
+    (surface and volume), J_z; relative differences where LORENE gives a value."""
+    from stages.initial_data import bns
+
+    gamma = float(attrs["eos_gamma"])
+    norms, u = bns.constraint_check(layout, data, gamma, fd_order)
+    ints = bns.integrals(layout, data, gamma)
+    m_surf = bns.adm_mass_surface(u, layout)
+    lor = {"baryon_mass": [float(attrs["lorene_mass1_b"]), float(attrs["lorene_mass2_b"])],
+           "adm_mass": float(attrs["lorene_mass_adm"]), "J": float(attrs["lorene_angu_mom"]),
+           "omega_rad_s": float(attrs["lorene_omega"])}
+
+    def rel(a, b):
+        return (a - b) / b
+
+    return {"constraints": norms,
+            "baryon_mass": ints["baryon_mass"],
+            "baryon_mass_rel_error": [rel(a, b) for a, b in zip(ints["baryon_mass"],
+                                                                 lor["baryon_mass"], strict=True)],
+            "adm_mass_volume": ints["adm_mass_volume"], "adm_mass_surface": m_surf,
+            "adm_mass_rel_error": rel(ints["adm_mass_volume"], lor["adm_mass"]),
+            "J": ints["J_z"], "J_rel_error": rel(ints["J_z"], lor["J"]),
+            "lorene": lor, "finest_dx": layout.dx(layout.levels - 1), "levels": layout.levels}
