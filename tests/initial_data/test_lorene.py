@@ -1,0 +1,205 @@
+"""LORENE binaries (issue 9): parameter files, unit conversions, and, where LORENE is installed,
+a 9x7x4 irrotational binary computed in the test session, imported onto the mesh and checked.
+
+Reference (LORENE 2016 on this machine type, 17x13x12, virial error 2.5e-6): Gamma = 2,
+kappa = 0.03325 (K = 123.719), M_b = 1.625 per star, 45 km: Omega = 1851.14 rad/s,
+M_ADM = 2.998587 Msun, J = 8.835571 G Msun^2/c. At 9x7x4 Omega is 1.6 % high.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from sphincs_cli import analyze
+from sphincs_cli import id as id_cli
+from stages.errors import UserInputError
+from stages.initial_data import lorene
+from stages.physics import units
+
+K_REF = units.lorene_kappa_to_K(0.03325, 2.0)
+OMEGA_REF, M_ADM_REF, J_REF = 1851.14, 2.998587, 8.835571
+
+NO_LORENE = lorene.lorene_installed()
+needs_lorene = pytest.mark.skipif(NO_LORENE is not None,
+                                  reason=f"LORENE not installed ({NO_LORENE})")
+
+
+def run(cli, args):
+    return CliRunner().invoke(cli.main, args, catch_exceptions=False)
+
+
+def test_lorene_units_match_debian_constants_and_round_trip():
+    # kappa = 0.03325 rho_nuc c^2 / n_nuc^2 is K = 123.719 in G = c = Msun = 1 (LORENE 2016)
+    assert K_REF == pytest.approx(123.719, abs=5e-4)
+    for g in (1.8, 2.0, 2.75, 3.0):
+        assert units.K_to_lorene_kappa(units.lorene_kappa_to_K(0.1, g), g) == pytest.approx(0.1, rel=1e-14)
+    x = np.array([1.0, 45.0, 1e3])
+    assert units.code_to_lorene_km(units.lorene_km_to_code(x)) == pytest.approx(x, rel=1e-15)
+    w = 1851.14
+    assert units.code_to_lorene_omega(units.lorene_omega_to_code(w)) == pytest.approx(w, rel=1e-15)
+    # LORENE's Msun length G msol / c^2 differs from the IAU one by 3e-5 only
+    assert units.LORENE_LENGTH_M / (units.LENGTH_KM * 1e3) == pytest.approx(1.0, abs=5e-5)
+    assert units.LORENE_LENGTH_M == pytest.approx(1476.5813, abs=1e-3)
+    # rho_nuc in code units; a density of 1 kg/m^3 and a curvature of 1/km
+    assert units.lorene_density_to_code(units.LORENE_RHONUC_SI) == pytest.approx(2.68754e-4, rel=1e-5)
+    assert units.lorene_curvature_to_code(1.0) == pytest.approx(1.4765813, rel=1e-7)
+
+
+def test_parameter_files_carry_the_request():
+    req = lorene.BinaryRequest(K=K_REF, gamma=2.0, baryon_mass=(1.625, 1.625),
+                               separation_km=45.0, irrotational=False, resolution=9)
+    files, radii = lorene.parameter_files(req)
+    assert set(files) == {"par_eos1.d", "par_eos2.d", "par_grid1.d", "par_grid2.d",
+                          "par_init.d", "parcoal.d"}
+    init = files["par_init.d"].splitlines()
+    assert float(init[3].split()[0]) == 45.0
+    assert init[5].split()[0] == "0" and init[7].split()[0] == "0"  # corotating
+    # initial enthalpy: that of the TOV star of M_b = 1.625, ln(1 + 2 K rho_c)
+    assert float(init[4].split()[0]) == pytest.approx(0.2129, abs=2e-4)
+    eos = files["par_eos1.d"].splitlines()
+    assert float(eos[2].split()[0]) == 2.0
+    assert float(eos[3].split()[0]) == pytest.approx(0.03325, rel=1e-13)
+    grid = files["par_grid1.d"].splitlines()
+    assert [int(grid[i].split()[0]) for i in (2, 4, 5)] == [4, 7, 4]
+    coal = files["parcoal.d"].splitlines()
+    assert float(coal[4].split()[0]) == 1.625 and float(coal[5].split()[0]) == 1.625
+    assert len(coal) == 8 + len(lorene._COAL)
+    assert 13.0 < radii[0] < 14.5  # isotropic radius [km] of the isolated star
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"separation_km": 25.0}, "touch"),
+    ({"resolution": 12}, "--resolution"),
+    ({"baryon_mass": (5.0, 5.0)}, "no stable star"),
+    ({"gamma": 0.9}, "gamma"),
+])
+def test_bad_requests_are_refused(kw, words):
+    args = dict(K=K_REF, gamma=2.0, baryon_mass=(1.625, 1.625), separation_km=45.0, resolution=9)
+    args.update(kw)
+    with pytest.raises(UserInputError, match=words):
+        lorene.parameter_files(lorene.BinaryRequest(**args))
+
+
+def test_missing_or_foreign_resu_is_refused_in_one_sentence(tmp_path):
+    r = run(id_cli, ["bns", "--lorene", str(tmp_path / "nope.d"), "-o", str(tmp_path / "g.nc")])
+    assert r.exit_code == 2 and "does not exist" in r.output
+    bad = tmp_path / "resu.d"
+    bad.write_bytes(b"This is not a LORENE file at all, but text.\n" * 4)
+    r = run(id_cli, ["bns", "--lorene", str(bad), "-o", str(tmp_path / "g.nc")])
+    assert r.exit_code == 2 and "not a LORENE" in r.output
+    assert len(r.output.strip().splitlines()) == 1
+
+
+def test_eos_the_driver_cannot_express_and_touching_stars(tmp_path):
+    r = run(id_cli, ["bns", "--eos", "SLy", "-o", str(tmp_path / "g.nc")])
+    assert r.exit_code == 2 and "polytrope" in r.output
+    r = run(id_cli, ["bns", "--K", "123.719", "--separation", "20km", "--resolution", "9",
+                     "-o", str(tmp_path / "g.nc")])
+    assert r.exit_code == 2 and "touch" in r.output
+
+
+def test_lorene_not_installed_says_how_to_install(tmp_path, monkeypatch):
+    monkeypatch.setenv("SPHINCS_LORENE_DIR", str(tmp_path / "nolorene"))
+    monkeypatch.setenv("HOME_LORENE", str(tmp_path / "nolorene"))
+    r = run(id_cli, ["bns", "--K", "123.719", "--resolution", "9", "-o", str(tmp_path / "g.nc")])
+    assert r.exit_code == 2 and "apt-get install" in r.output
+
+
+# --- with LORENE -------------------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def binary9(tmp_path_factory):
+    """A 9x7x4 irrotational Gamma = 2 binary (about 20-60 s), once per session."""
+    if NO_LORENE is not None:
+        pytest.skip(f"LORENE not installed ({NO_LORENE})")
+    wd = tmp_path_factory.mktemp("lorene9")
+    req = lorene.BinaryRequest(K=K_REF, gamma=2.0, baryon_mass=(1.625, 1.625),
+                               separation_km=45.0, resolution=9)
+    resu, figs = lorene.run_bin_star(req, wd)
+    return resu, figs
+
+
+@pytest.fixture(scope="session")
+def imported9(binary9, tmp_path_factory):
+    """The binary on 3 levels of 32 and of 64 points (bitant)."""
+    resu, _ = binary9
+    wd = tmp_path_factory.mktemp("import9")
+    out = {}
+    for points in (32, 64):
+        layout, data, fig = lorene.import_grid(resu, wd, points=points)
+        out[points] = (layout, data, lorene.grid_attrs(fig, resu))
+    return out
+
+
+@needs_lorene
+def test_lorene_binary_has_the_reference_figures(binary9):
+    _, figs = binary9
+    # 9x7x4: Omega 1.6 % above the converged value, M_ADM within 0.1 %, J within 3 %
+    assert figs["omega_rad_s"] == pytest.approx(OMEGA_REF * 1.016, rel=3e-3)
+    assert 2.0 * figs["half_adm_mass"] == pytest.approx(M_ADM_REF, rel=1e-3)
+    assert figs["angular_momentum"] == pytest.approx(J_REF, rel=3e-2)
+    assert abs(figs["virial_M"]) < 2e-3
+
+
+@needs_lorene
+def test_exported_fields_are_the_binary(binary9, tmp_path):
+    resu, _ = binary9
+    x = units.lorene_km_to_code(np.array([[-22.5, 0, 0], [22.5, 0, 0], [0, 0, 0], [2000, 0, 0]]))
+    f, fig = lorene.evaluate(resu, x, tmp_path)
+    assert fig["mass1_b"] == pytest.approx(1.625, rel=1e-5) and fig["dist"] == 45.0
+    # equal stars: mirror images in x; matter at the centres, none between them or far away
+    assert f["rho"][0] == pytest.approx(f["rho"][1], rel=1e-12) and f["rho"][0] > 5e-4
+    assert f["rho"][2] == 0.0 and f["rho"][3] == 0.0
+    assert f["eps"][0] == pytest.approx(K_REF * f["rho"][0], rel=1e-6)  # Gamma = 2 polytrope
+    # orbit about +z: star 1 (x < 0) moves to -y; the standard shift drags along (beta^y > 0)
+    assert f["U_y"][0] < -0.05 and f["U_y"][1] == pytest.approx(-f["U_y"][0], rel=1e-12)
+    assert f["beta_y"][0] > 0.0
+    assert 0.99 < f["alpha"][3] < 1.0 and f["gamma_xx"][3] == pytest.approx(1.0, abs=5e-3)
+
+
+@needs_lorene
+def test_imported_data_satisfy_the_constraints(imported9):
+    from stages.initial_data import bns
+
+    h, m = {}, {}
+    for points, (layout, data, attrs) in imported9.items():
+        rep = lorene.check_report(layout, data, attrs)
+        c = rep["constraints"]
+        h[points], m[points] = c["lorene_matter"]["H_L2"], c["lorene_matter"]["M_L2"]
+        # the LORENE matter cancels most of the geometry's constraint terms
+        assert c["lorene_matter"]["H_L2"] < 0.02 * c["vacuum"]["H_L2"]
+        assert c["lorene_matter"]["M_L2"] < 0.25 * c["vacuum"]["M_L2"]
+        # masses and J from the mesh against LORENE's own (0.2 % at 32 points)
+        assert rep["baryon_mass_rel_error"][0] == pytest.approx(0.0, abs=2e-3)
+        assert rep["baryon_mass"][0] == pytest.approx(rep["baryon_mass"][1], rel=1e-12)
+        assert rep["adm_mass_rel_error"] == pytest.approx(0.0, abs=2.5e-3)
+        assert rep["J_rel_error"] == pytest.approx(0.0, abs=2.5e-3)
+    # H converges with the mesh (the surface's kink limits the order); M is LORENE's own
+    # 9x7x4 error (it does not change with the mesh), far below the vacuum size
+    assert h[64] < 0.6 * h[32]
+    assert m[64] == pytest.approx(m[32], rel=0.1)
+    # the momentum sign: with S_i reversed the constraint is ten times worse
+    layout, data, attrs = imported9[32]
+    flipped = data.copy()
+    for d in "xyz":
+        flipped[:, bns.BNS_FIELDS.index(f"U_{d}")] *= -1.0
+    bad = bns.constraint_check(layout, flipped, 2.0)[0]["lorene_matter"]["M_L2"]
+    assert bad > 5.0 * m[32]
+
+
+@needs_lorene
+def test_cli_import_and_analyze(binary9, tmp_path):
+    resu, _ = binary9
+    out = tmp_path / "bns.nc"
+    r = run(id_cli, ["bns", "--lorene", str(resu), "--points", "32", "--json", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    s = json.loads(r.stdout)
+    assert s["levels"] == 3 and Path(out).is_file()
+    r = run(analyze, ["id", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout)
+    assert rep["adm_mass_volume"] == pytest.approx(s["checks"]["adm_mass_volume"], rel=1e-12)
+    assert rep["lorene"]["omega_rad_s"] == pytest.approx(OMEGA_REF * 1.016, rel=3e-3)
