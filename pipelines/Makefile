@@ -7,7 +7,8 @@ export PATH := $(BIN):$(PATH)
 
 .PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
 	tov-cowling cowling-stress bench-cowling \
-	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn gw-teukolsky
+	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn gw-teukolsky \
+	bns-lorene-reference
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
 # 1e5 APM particles on it, the SLy mass-radius sequence, the special-relativistic shock
@@ -216,3 +217,19 @@ bench-sph:
 	python bench/bench_sph.py --out results/bench_sph.json
 	NUMBA_NUM_THREADS=1 python bench/bench_sph.py --out results/bench_sph_1thread.json
 	python bench/update_readme.py ../README.md results
+
+# LORENE binaries (issue 9): an irrotational Gamma = 2 equal-mass binary (kappa = 0.03325 in
+# LORENE's units = K 123.719, M_b = 1.625 per star) at 45 and 50 km, with LORENE at 9x7x4 and
+# 17x13x12 collocation points (about 1 + 12 min per separation on one core): Omega, M_ADM, J
+# and the virial error, with the LORENE version and the parameter files, into
+# results/bns-lorene-reference.json. Needs LORENE (`make lorene` at the top level).
+BNS_REF_CASES := 45_9 45_17 50_9 50_17
+bns-lorene-reference: $(foreach c,$(BNS_REF_CASES),$(OUT)/bns-ref/$(c).json)
+	python scripts/bns_reference.py $(OUT)/bns-ref results/bns-lorene-reference.json
+
+$(OUT)/bns-ref/%.json:
+	@mkdir -p $(OUT)/bns-ref
+	sphincs-id bns --K 123.71917795810697 --gamma 2 --baryon-mass 1.625 --irrotational \
+	  --separation $(word 1,$(subst _, ,$*))km --resolution $(word 2,$(subst _, ,$*)) \
+	  --workdir $(OUT)/bns-ref/$*.lorene --points 32 --json -o $(OUT)/bns-ref/$*.nc > $@.tmp
+	mv $@.tmp $@
