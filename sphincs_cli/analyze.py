@@ -4,7 +4,7 @@ import click
 
 from sphincs_cli.common import guarded, print_json, version_option
 from stages.analyze.waveform import DEFAULT_F_CUT
-from stages.initial_data.tov import TOVStar
+from stages.initial_data.tov import StarTarget, TOVStar
 from stages.io.star_file import read_star
 
 
@@ -45,7 +45,7 @@ def id_cmd(star_file, plot, as_json):
     if particles:
         from stages.analyze.id_quality import particle_quality
 
-        report |= particle_quality(star, particles)
+        report |= particle_quality(StarTarget(star), particles)
         if "apm" in record["groups"]:
             report["apm"] = record["groups"]["apm"]["attrs"]
     if plot:

@@ -11,7 +11,7 @@ from scipy.spatial import cKDTree
 
 from stages.analyze.id_quality import particle_quality
 from stages.initial_data import apm
-from stages.initial_data.tov import solve_tov
+from stages.initial_data.tov import StarTarget, solve_tov
 from stages.particles.density import density_sum
 from stages.particles.neighbours import build_tree, smoothing_lengths_and_neighbours
 from stages.physics.eos import make_eos
@@ -33,7 +33,7 @@ def main():
         t0 = time.perf_counter()
         particles, history, attrs = apm.build_particles(star, n, apm.APMSettings())
         wall = time.perf_counter() - t0
-        q = particle_quality(star, particles)
+        q = particle_quality(StarTarget(star), particles)
         row = {"n": n, "wall_seconds": wall, "iterations": attrs["iterations"],
                "kept_iteration": attrs["kept_iteration"], "interior": q["interior"],
                "enclosed_baryon_error": q["enclosed_baryon_error"],

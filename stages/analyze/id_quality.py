@@ -1,15 +1,16 @@
-"""How well a particle star reproduces its TOV star (the `sphincs-analyze id` report).
+"""How well particles reproduce their star (the `sphincs-analyze id` report).
 
-All errors are fractions, not percent:
-  * relative density error |N*_SPH / N*_TOV(r) - 1|: median, 90th and 99th percentile,
-    separately for the interior (r < 0.9 R_iso) and the outer shell;
-  * enclosed baryon number: max over radii of |sum_{r_a < r} nu_a - M_b(<r)| / M_b;
-  * surface: how far particles stand beyond R_iso in units of their smoothing length.
+The star is an APM target (stages.initial_data.apm module doc): a TOV star
+(tov.StarTarget) or one star of a LORENE binary. Radii are scaled radii s = r / R_s, R_s the
+surface radius in the particle's direction (R_iso for a TOV star). All errors are fractions,
+not percent:
+  * relative density error |N*_SPH / N*_target - 1|: median, 90th and 99th percentile,
+    separately for the interior (s < 0.9) and the outer shell;
+  * enclosed baryon number: max over s of |sum_{s_a < s} nu_a - M_b(<s)| / M_b;
+  * surface: how far particles stand beyond R_s in units of their smoothing length.
 """
 
 import numpy as np
-
-from stages.initial_data.tov import StarTarget
 
 INTERIOR = 0.9
 
@@ -21,32 +22,32 @@ def _percentiles(x):
     return {"median": float(med), "p90": float(p90), "p99": float(p99)}
 
 
-def particle_quality(star, particles):
-    """The report as a dict (see the module docstring)."""
-    target = StarTarget(star)
+def particle_quality(target, particles):
+    """The report as a dict (see the module docstring); particle positions star-centred."""
     pos = particles["position"]
     nu = particles["baryon_number"]
     h = particles["smoothing_length"]
     r = np.linalg.norm(pos, axis=1)
+    s = target.scaled_radius(pos)
     tgt = target.density(pos)
     with np.errstate(divide="ignore", invalid="ignore"):
         err = np.abs(particles["N_star"] / tgt - 1.0)
-    inner = r < INTERIOR * star.R_iso
+        overshoot = np.where(s > 0, (r - r / s) / h, -np.inf)
+    inner = s < INTERIOR
     shell = ~inner & np.isfinite(err)
-    order = np.argsort(r)
-    enclosed = np.cumsum(nu[order]) - star.M_b * target.enclosed_fraction(r[order])
-    overshoot = (r - star.R_iso) / h
+    order = np.argsort(s)
+    enclosed = np.cumsum(nu[order]) - target.M_b * target.scaled_fraction(s[order])
     report = {
         "n_particles": int(r.size),
         "interior": _percentiles(err[inner]),
         "shell": _percentiles(err[shell]),
-        "enclosed_baryon_error": float(np.max(np.abs(enclosed)) / star.M_b),
-        "total_baryon_error": float(abs(nu.sum() / star.M_b - 1.0)),
+        "enclosed_baryon_error": float(np.max(np.abs(enclosed)) / target.M_b),
+        "total_baryon_error": float(abs(nu.sum() / target.M_b - 1.0)),
         "nu_ratio": float(nu.max() / nu.min()),
         "max_overshoot_in_h": float(overshoot.max()),
         "beyond_surface_by_more_than_h": int(np.count_nonzero(overshoot > 1.0)),
-        "outermost_radius_over_R_iso": float(r.max() / star.R_iso),
-        "neighbour_median_h_over_R_iso": float(np.median(h) / star.R_iso),
+        "outermost_radius_over_surface": float(s.max()),
+        "neighbour_median_h_over_R": float(np.median(h) / target.R),
     }
     if "surface" in particles:
         report["surface_particles"] = int(np.count_nonzero(particles["surface"]))

@@ -19,6 +19,16 @@ from SPHINCS_ID, both measured on the K=100, Gamma=2 star (see the README):
     target density falls to zero at the surface.
 After the iteration the ghosts are dropped and the baryon numbers are corrected
 (correct_baryon_numbers). Baryon numbers count baryons of unit rest mass, so sum nu = M_b.
+
+relax and correct_baryon_numbers work on a star-centred *target*, so that the same iteration
+places the particles of a TOV star (tov.StarTarget) and of each star of a binary
+(bns_particles.LoreneStarTarget, METHOD.md 9.3). A target has
+  M_b, R          baryon mass, largest surface radius;
+  centroid        (3,) centre of baryon mass (0 for a spherical star);
+  density(pos)    N* at star-centred points (N, 3), 0 outside;
+  scaled_radius(pos)   r / R_surface(direction): 1 on the surface;
+  scaled_fraction(s)   M_b(< s) / M_b inside the scaled radius s;
+  stretch(points) the radial stretch that makes the enclosed baryon number exact.
 """
 
 import math
@@ -30,7 +40,7 @@ import numpy as np
 from numba import prange
 
 from stages.errors import UserInputError
-from stages.initial_data.lattice import fcc_ball, stretch_to_profile
+from stages.initial_data.lattice import fcc_ball
 from stages.initial_data.tov import StarTarget
 from stages.particles.density import density_sum
 from stages.particles.indicators import quality_indicators, surface_flags
@@ -100,7 +110,8 @@ def _displacement(pos, vol, pi, h, offsets, indices, kid, xi, max_step, n_move):
 
 
 def _ghost_shell(target, nu, outer_density, thickness, equatorial, rng):
-    """Fixed FCC ghosts in R_iso <= r < R_iso + thickness, spaced like the outermost particles.
+    """Fixed FCC ghosts in R_s <= r < R_s + thickness (R_s: the surface radius in the point's
+    direction), spaced like the outermost particles.
 
     They are a wall: they carry no density, and the neutral artificial pressure Pi = 1, so a
     surface particle sees neighbours on every side and is not pushed out by its own pressure."""
@@ -109,7 +120,9 @@ def _ghost_shell(target, nu, outer_density, thickness, equatorial, rng):
     n_est = int(4.0 * (4.0 / 3.0) * math.pi * (r_out / cell) ** 3) + 8
     pts = fcc_ball(n_est + (n_est % 2), equatorial=equatorial, rng=rng) * cell
     r = np.linalg.norm(pts, axis=1)
-    return pts[(r >= target.R) & (r < r_out)]
+    s = target.scaled_radius(pts)
+    surface = np.divide(r, s, out=np.full_like(r, np.inf), where=s > 0)
+    return pts[(s >= 1.0) & (r < surface + thickness)]
 
 
 def _neighbours(pos, n_nb, h_guess=None):
@@ -119,13 +132,13 @@ def _neighbours(pos, n_nb, h_guess=None):
     return smoothing_lengths_and_neighbours(pos, n_nb, tree, h_guess=h_guess)
 
 
-def _error_stats(dN, r, R):
-    inner = np.abs(dN[r < INTERIOR * R])
+def _error_stats(dN, s):
+    inner = np.abs(dN[s < INTERIOR])
     return float(np.median(inner)), float(np.percentile(inner, 90))
 
 
-def relax(star, n, settings=APMSettings(), progress=None):
-    """Place n equal-baryon-number particles on `star` by the APM.
+def relax(target, n, settings=APMSettings(), progress=None):
+    """Place n equal-baryon-number particles on `target` (see the module doc) by the APM.
 
     The iteration keeps the configuration with the smallest 90th-percentile interior density
     error it has seen (the stretched start included) and stops after stall_window iterations
@@ -136,13 +149,12 @@ def relax(star, n, settings=APMSettings(), progress=None):
     check_request(n, settings)
     rng = np.random.default_rng(settings.seed)
     kid = kernel_id(settings.kernel)
-    target = StarTarget(star)
-    pos = stretch_to_profile(fcc_ball(n, settings.equatorial, rng), target.radius_of_fraction)
-    nu = star.M_b / n
+    pos = target.stretch(fcc_ball(n, settings.equatorial, rng))
+    nu = target.M_b / n
     # Ghost wall: FCC spaced like the outermost 2 % of particles (mean target density there),
     # one full kernel support of the outermost particles thick.
-    r = np.linalg.norm(pos, axis=1)
-    outer = r >= np.quantile(r, 0.98)
+    s = target.scaled_radius(pos)
+    outer = s >= np.quantile(s, 0.98)
     outer_density = float(np.mean(target.density(pos[outer])))
     h0, _, _ = _neighbours(pos, settings.n_nb)
     ghosts = _ghost_shell(target, nu, outer_density, 2.2 * float(np.max(h0[outer])),
@@ -169,20 +181,20 @@ def relax(star, n, settings=APMSettings(), progress=None):
         vol[:n] = nu / dens[:n]
         step = _displacement(all_pos, vol, pi, h, off, idx, kid, xi, settings.max_step, n)
         new = pos + step
-        outside = np.linalg.norm(new, axis=1) >= target.R
+        outside = target.scaled_radius(new) >= 1.0
         new[outside] = pos[outside]  # a move into vacuum is rejected (METHOD.md 9.2 step f)
         if settings.equatorial:
             half = n // 2
             new[:half, 2] = np.abs(new[:half, 2])
             new[half:] = new[:half] * np.array([1.0, 1.0, -1.0])
         else:
-            new -= new.mean(axis=0)  # equal baryon numbers: the centre of mass stays at 0
+            new -= new.mean(axis=0) - target.centroid  # equal nu: the centre of mass stays
         # Enclosed-mass constraint: re-stretch radially so that the particle of rank k in
         # radius encloses (k + 1/2)/n of M_b. The APM then only rearranges particles locally
         # and cannot drain mass from the centre or pile it up under the surface, which the
         # unconstrained iteration does wherever the target falls to zero.
-        pos = stretch_to_profile(new, target.radius_of_fraction)
-        med, p90 = _error_stats(dN, np.linalg.norm(all_pos[:n], axis=1), target.R)
+        pos = target.stretch(new)
+        med, p90 = _error_stats(dN, target.scaled_radius(all_pos[:n]))
         if p90 < best:  # the error just measured belongs to the positions before this step
             best_pos, best_it = all_pos[:n], it
         history["median_error"].append(med)
@@ -200,7 +212,7 @@ def relax(star, n, settings=APMSettings(), progress=None):
     return best_pos, {k: np.asarray(v) for k, v in history.items()}, len(ghosts), best_it
 
 
-def correct_baryon_numbers(star, pos, settings):
+def correct_baryon_numbers(target, pos, settings):
     """Final baryon numbers (METHOD.md 9.2 steps 6-7) and the SPH quantities that go with them.
 
     Particles whose kernel lies inside the star (no surface flag from div r) get
@@ -210,22 +222,21 @@ def correct_baryon_numbers(star, pos, settings):
     for the truncation would move mass outwards and spoil the enclosed baryon number. Always
     max(nu)/min(nu) <= nu_ratio_max and sum nu = M_b."""
     kid = kernel_id(settings.kernel)
-    target = StarTarget(star)
     n = len(pos)
     h, off, idx = _neighbours(pos, settings.n_nb)
     count_density = density_sum(pos, np.ones(n), h, off, idx, kid)
     tgt = target.density(pos)
     _, _, _, divr = quality_indicators(pos, 1.0 / count_density, h, off, idx, kid)
     fix = surface_flags(divr) == 0
-    nu_mean = star.M_b / n
+    nu_mean = target.M_b / n
     lo, hi = nu_mean / math.sqrt(settings.nu_ratio_max), nu_mean * math.sqrt(settings.nu_ratio_max)
 
     def close(nu):
         """Surface particles share what the others leave of M_b; then clip and normalise."""
         if np.any(~fix):
-            nu[~fix] = (star.M_b - nu[fix].sum()) / np.count_nonzero(~fix)
+            nu[~fix] = (target.M_b - nu[fix].sum()) / np.count_nonzero(~fix)
         nu = np.clip(nu, lo, hi)
-        return nu * (star.M_b / nu.sum())
+        return nu * (target.M_b / nu.sum())
 
     nu = close(np.where(fix, tgt / count_density, nu_mean))
     n_star = density_sum(pos, nu, h, off, idx, kid)
@@ -245,8 +256,9 @@ def build_particles(star, n, settings=APMSettings(), progress=None):
 
     Returns (datasets, apm group datasets, apm group attributes)."""
     t0 = time.perf_counter()
-    pos, history, n_ghost, best_it = relax(star, n, settings, progress)
-    sph = correct_baryon_numbers(star, pos, settings)
+    target = StarTarget(star)
+    pos, history, n_ghost, best_it = relax(target, n, settings, progress)
+    sph = correct_baryon_numbers(target, pos, settings)
     r = np.linalg.norm(pos, axis=1)
     psi = star.at_isotropic_radius(r, "psi")
     n_rest = sph["N_star"] / psi**6  # rest-frame density from the SPH estimate (METHOD.md 9.2 step 8)

@@ -31,6 +31,7 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq, minimize_scalar
 
 from stages.errors import UserInputError
+from stages.initial_data.lattice import stretch_to_profile
 from stages.physics import eos as eosmod
 
 FOUR_PI = 4.0 * math.pi
@@ -238,7 +239,10 @@ class StarTarget:
     """What particles must reproduce: the computing-frame baryon density N*(rbar) = psi^6 rho of a
     static star in isotropic coordinates (sqrt(gamma) = psi^6, Theta = 1/alpha, so
     N* = sqrt(-g) Theta n = psi^6 n with unit baryon rest mass), and the enclosed baryon
-    fraction M_b(<rbar)/M_b with its inverse."""
+    fraction M_b(<rbar)/M_b with its inverse; also the star-centred target of the APM
+    (apm module doc), for which the scaled radius is rbar / R_iso."""
+
+    centroid = np.zeros(3)
 
     def __init__(self, star, n_table=20001):
         self.star = star
@@ -258,6 +262,15 @@ class StarTarget:
 
     def radius_of_fraction(self, f):
         return np.interp(f, self._frac, self._r)
+
+    def scaled_radius(self, pos):
+        return np.linalg.norm(pos, axis=1) / self.R
+
+    def scaled_fraction(self, s):
+        return self.enclosed_fraction(s * self.R)
+
+    def stretch(self, points):
+        return stretch_to_profile(points, self.radius_of_fraction)
 
 
 # --- sequences, maximum mass and stars of given mass ----------------------------------------
