@@ -6,7 +6,7 @@ OUT := out
 export PATH := $(BIN):$(PATH)
 
 .PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
-	tov-cowling cowling-stress bench-cowling \
+	tov-cowling cowling-stress bench-cowling bench-coupled \
 	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn gw-teukolsky \
 	bns-lorene-reference
 
@@ -195,7 +195,11 @@ bssn-puncture:
 	sphincs-analyze constraints $(OUT)/bssn-puncture/run --json --plot $(OUT)/bssn-puncture/constraints.png > $(OUT)/bssn-puncture/constraints.json
 	python scripts/bssn_summary.py puncture results/bssn-puncture.json $(OUT)/bssn-puncture/constraints.json $(OUT)/bssn-puncture/wall.txt
 
-bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn
+bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn bench-coupled
+
+bench-coupled:
+	python bench/bench_coupled.py --out results/bench_coupled.json --n 4000 16000
+	python bench/update_readme.py ../README.md results
 
 bench-bssn:
 	python bench/bench_bssn.py --out results/bench_bssn.json

@@ -17,6 +17,8 @@ pair) to the particle driver's files, and the diagnostics add the constraint nor
 minimum lapse on the mesh (and, with a [gw] table, the psi4 modes on spheres outside the star).
 """
 
+import time
+
 import numpy as np
 
 from stages.coupling.tmunu import bssn_sources, map_to_mesh, particle_tmunu
@@ -32,6 +34,11 @@ from stages.spacetime.bssn_evolution import BSSNEvolution
 from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.refinement import restrict
 from stages.spacetime.tov_metric import tov_bssn
+
+
+# The outer boundary's radiative condition assumes vacuum with 1/r fall-off: keep it at least
+# this many stellar radii out.
+BOUNDARY_MIN = 1.5
 
 
 class CoupledRun(Run):
@@ -63,6 +70,11 @@ class CoupledRun(Run):
         if grid is not None:
             raise UserInputError("--grid gives the frozen metric of a cowling scene; a bssn "
                                  "scene starts from the star's TOV solution")
+        if layout.outer < BOUNDARY_MIN * star.R_iso:
+            raise UserInputError(
+                f"the star (R_iso = {star.R_iso:.4g}) does not fit the mesh: the radiative outer "
+                f"boundary must lie in vacuum, grid.outer_boundary >= {BOUNDARY_MIN:g} R_iso = "
+                f"{BOUNDARY_MIN * star.R_iso:.4g} (now {layout.outer:.4g})")
         params = bssn_params(scene)
         u = tov_bssn(star, layout, params.fd_order)
         BSSNEvolution(layout, params).finish_substep(u)
@@ -71,21 +83,29 @@ class CoupledRun(Run):
     # --- one stage ------------------------------------------------------------------------
     def _matter(self, ev, s):
         """(levels, NSOURCE, ...) BSSN sources from the particles of an evaluation."""
+        t0 = time.perf_counter()
         T = particle_tmunu(ev.metric.g, ev.v, ev.n, ev.u, ev.p)
         grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, images=False)
         for k, c in counts.items():
             self.mapping[k] = self.mapping.get(k, 0) + c
+        self._counts = counts
         adm = self.spacetime.adm
-        return np.stack([bssn_sources(grid[level], adm[level])
-                         for level in range(self.layout.levels)])
+        src = np.stack([bssn_sources(grid[level], adm[level])
+                        for level in range(self.layout.levels)])
+        ev.timing["lre_mood"] = time.perf_counter() - t0
+        return src
 
     def _complete(self, ev, s, K, stage):
         """Steps 2-4 of the module doc for an evaluation whose primitives are known."""
         self._checked_primitives(ev, stage)
         src = self._matter(ev, s)
+        t0 = time.perf_counter()
         k = self.bssn.rhs(self.u, np.zeros_like(self.u), src)
+        t1 = time.perf_counter()
         self.spacetime.update(self.u, k)
         ev.metric.dtg = self.spacetime.rate_at(s.x)
+        ev.timing["bssn"] = t1 - t0
+        ev.timing["metric"] = ev.timing.get("metric", 0.0) + time.perf_counter() - t1
         ev = self._checked(self.system.derivatives(ev, K), stage)
         return ev, k, src
 
@@ -117,6 +137,7 @@ class CoupledRun(Run):
         self._checked_primitives(ev0, 0)
         K, s_now = self.system.steer(s, ev0, s.dt_prev)
         ev0, k0, self._sources0 = self._complete(ev0, s, K, 0)
+        counts0 = self._counts  # LRE-MOOD's orders and fallbacks at the step's first stage
         dt = min(self.hydro_dt(s, ev0), self.bssn.dt, t_stop - s.t)
         y1 = self._combine(s, s, 0.0, 1.0, dt, ev0)
         u1 = self._grid_combine(u, u, 0.0, 1.0, dt, k0)
@@ -137,6 +158,7 @@ class CoupledRun(Run):
         row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
                                    self._sources0)
         row["min_lapse_mesh"] = bd.min_lapse(u, self.layout)
+        row |= {f"lre_{k}": v for k, v in counts0.items()}
         if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
             self.psi4.record(s.t, u)
         self.rows.append(row)

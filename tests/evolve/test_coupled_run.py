@@ -45,6 +45,10 @@ def test_coupled_steps_keep_the_star_near_equilibrium(star, tmp_path):
     counts = run.mapping
     assert counts["vacuum"] + sum(counts[f"order_{p}"] for p in range(5)) == counts["points"]
     assert counts["order_4"] > 0 and counts["vacuum"] > 0
+    # every row counts the first stage's orders and fallbacks (a too-small ball falls back)
+    last = rows[-1]
+    assert last["lre_points"] == sum(last[f"lre_order_{p}"] for p in range(5)) + last["lre_vacuum"]
+    assert "lre_rejected_too_few" in last
     assert (tmp_path / "metric.nc").exists() and (tmp_path / "checkpoint.h5").exists()
 
 
@@ -67,6 +71,9 @@ def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     assert np.array_equal(pa["psi4_re"].values, pb["psi4_re"].values)
     r = run("gw.radii=[5.0]", "--initial", str(star), "--out", str(tmp_path / "c"))
     assert r.exit_code == 2 and "outside the star" in r.output
+    r = run("grid.outer_boundary=10.0", "--initial", str(star), "--out", str(tmp_path / "c"))
+    assert r.exit_code == 2 and "does not fit the mesh" in r.output
+    assert not (tmp_path / "c").exists()
     (tmp_path / "b" / "metric.nc").unlink()
     r = run("--out", str(tmp_path / "b"), "--restart")
     assert r.exit_code == 2 and "no metric.nc" in r.output
