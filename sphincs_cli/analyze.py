@@ -26,7 +26,17 @@ def id_cmd(star_file, plot, as_json):
     they reproduce the star (errors as fractions, not percent). A binary's grid file from
     `sphincs-id bns` gets the checks of the imported data: Hamiltonian and momentum constraints
     with the LORENE matter (and in vacuum, for scale), baryon mass per star, ADM mass and J
-    against LORENE's values."""
+    against LORENE's values. A binary's particle file (`sphincs-id bns --particles`, e.g.
+    bns.h5) gets, per star, the APM quality against the LORENE density (errors as fractions)
+    and the baryon number against LORENE's M_b, then the checks of its grid file (bns.nc,
+    beside it) with the constraints also computed with the particles' T_munu on the mesh."""
+    if _file_attr(star_file, "initial_data") == "lorene_bin_ns_particles":
+        report = _bns_particle_report(star_file)
+        if as_json:
+            print_json(report)
+        else:
+            _print_nested(report)
+        return
     if _is_bns_grid(star_file):
         from stages.initial_data.lorene import check_report
         from stages.io.grid_file import read_grid
@@ -58,6 +68,55 @@ def id_cmd(star_file, plot, as_json):
         print_json(report)
         return
     _print_nested(report)
+
+
+def _file_attr(path, name):
+    """A root attribute of an HDF5 file, None if it is not one or lacks it, without raising."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as h5:
+            v = h5.attrs.get(name)
+    except (OSError, ValueError):
+        return None
+    return v.decode() if isinstance(v, bytes) else v
+
+
+def _bns_particle_report(path):
+    """A binary's particle file: per star, the APM quality against the LORENE target (stored
+    at placement) and the baryon number against LORENE's M_b; then the checks of the grid file
+    beside it (named by its grid_file attribute) with the constraints also computed with the
+    particles' T_munu mapped to the mesh."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from stages.errors import UserInputError
+    from stages.initial_data.lorene import check_report
+    from stages.io.grid_file import read_grid
+    from stages.io.particle_file import read_particles
+
+    arrays, _, _, attrs = read_particles(path, kinds=("initial",))
+    report = {"n_particles": len(arrays["id"])}
+    for k in (1, 2):
+        m = arrays["star"] == k
+        mb = float(attrs["lorene_baryon_mass"][k - 1])
+        err = np.abs(arrays["N_star"][m] / arrays["N_star_target"][m] - 1.0)
+        report[f"star{k}"] = {"n_particles": int(m.sum()),
+                              "baryon_number": float(arrays["baryon_number"][m].sum()),
+                              "lorene_baryon_mass": mb,
+                              "baryon_number_rel_error": float(arrays["baryon_number"][m].sum() / mb - 1),
+                              "density_error_all": {"median": float(np.median(err)),
+                                                    "p90": float(np.percentile(err, 90))},
+                              "apm": json.loads(attrs[f"apm_star{k}"])}
+    grid = Path(path).parent / attrs["grid_file"]
+    if not grid.is_file():
+        raise UserInputError(f"the grid file {grid} of {path} is missing: the particle-mapped "
+                             f"constraints need it beside the particle file")
+    layout, _, data, grid_attrs = read_grid(str(grid))
+    report["grid"] = check_report(layout, data, grid_attrs, particles=arrays)
+    return report
 
 
 def _is_bns_grid(path):

@@ -4,7 +4,7 @@ import click
 import numpy as np
 
 from sphincs_cli.common import Progress, guarded, print_json, version_option
-from sphincs_cli.eos_options import eos_from_options, eos_options
+from sphincs_cli.eos_options import eos_from_options, eos_options, parse_number
 from stages.errors import UserInputError
 from stages.initial_data import apm, tov
 from stages.io.star_file import read_star, write_star
@@ -287,6 +287,29 @@ def eos_cmd(names, as_json):
                    f"{units.density_code_to_cgs(r['rho_c_max']):17.4e}  {r['causal_at_M_max']}")
 
 
+def _bns_particles(resu, workdir, fig, n, settings, path, grid_path):
+    """APM particles of both stars (stages.initial_data.bns_particles), written atomically to
+    `path`; returns their datasets. The progress line goes to stderr."""
+    from pathlib import Path
+
+    from stages.initial_data import bns_particles, lorene
+    from stages.io.particle_file import write_particles
+
+    code = lorene.figures_in_code_units(fig)
+    eos = make_eos("polytrope", K=code["K"][0], gamma=code["gamma"][0])
+    progress = Progress("APM iteration")
+    arrays, attrs = bns_particles.binary_particles(
+        lambda x: lorene.evaluate(resu, x, workdir)[0], fig, eos, n, settings,
+        lambda k, i, tot, med, p90: progress(i, tot, f"star {k}: interior density error "
+                                                     f"(equal nu) median {med:.2e}, p90 {p90:.2e}"))
+    progress.done()
+    attrs |= {"grid_file": Path(grid_path).name, "lorene_resu": str(resu)}
+    pos = arrays["position"]
+    write_particles(path, "initial", arrays, eos.to_attrs(), (pos.min(axis=0), pos.max(axis=0), ()),
+                    attrs=attrs)
+    return arrays
+
+
 @main.command("bns")
 @click.option("--lorene", "resu", type=click.Path(dir_okay=False), default=None,
               help="import this LORENE Bin_star solution (resu.d) instead of computing one.")
@@ -312,13 +335,17 @@ def eos_cmd(names, as_json):
               show_default=True, help="mesh symmetry; LORENE's binaries are symmetric in z.")
 @click.option("--check/--no-check", default=True, show_default=True,
               help="compute the constraints, masses and J of the imported data.")
+@click.option("--particles", "n_particles", type=int, default=None,
+              help="also place this many SPH particles (both stars) by the APM and write them "
+                   "to OUTPUT with the suffix .h5.")
+@particle_options
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
-              help="write the grid file (NetCDF, one group per level) here.")
+              help="write the grid file (NetCDF, one group per level) here, e.g. bns.nc.")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object.")
 @guarded
 def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, separation,
-            irrotational, resolution, workdir, levels, points, outer, symmetry, check, output,
-            as_json):
+            irrotational, resolution, workdir, levels, points, outer, symmetry, check, n_particles,
+            kernel, neighbours, apm_iterations, equatorial_symmetry, seed, output, as_json):
     """Binary neutron stars from LORENE (Gourgoulhon et al. 2001, PRD 63, 064029) on the mesh.
 
     Either imports --lorene resu.d, or writes LORENE's Bin_star parameter files for a
@@ -329,6 +356,14 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
     With --check (default), reports the Hamiltonian and momentum constraints with the LORENE
     matter, the baryon mass per star, the ADM mass and J against LORENE's (as in
     `sphincs-analyze id`). LORENE (GPL-2) runs as separate programs built in lorene/.
+
+    With --particles N, the particle file (initial data for sphincs-evolve) is written beside
+    the grid file: -o bns.nc gives bns.h5. Each star gets particles of equal baryon number by
+    the APM against LORENE's N* = sqrt(gamma) W rho (N split in proportion to the baryon
+    masses; for stars within 0.5 % of each other star 2 is star 1 mirrored, x -> -x); the
+    final correction makes each star's baryon number its LORENE M_b. Velocities are the
+    coordinate velocities v^i = alpha U^i - beta^i of the LORENE fluid. `sphincs-analyze id
+    bns.h5` reports their quality per star and the constraints with their mapped T_munu.
     """
     import tempfile
     from pathlib import Path
@@ -337,12 +372,19 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
     from stages.io.grid_file import write_grid
 
     summary = {}
+    settings = particle_path = None
+    if n_particles is not None:
+        settings = _settings(kernel, neighbours, apm_iterations, equatorial_symmetry, seed)
+        particle_path = Path(output).with_suffix(".h5")
+        if particle_path == Path(output):
+            raise UserInputError(f"-o names the grid file (NetCDF, e.g. bns.nc), not '{output}': "
+                                 f"the particles go beside it with the suffix .h5")
     if resu is None:
         if eos_name.lower() != "polytrope":
             raise UserInputError(f"LORENE's Bin_star driver is run here only for a polytrope, not "
                                  f"'{eos_name}'; compute other EOSs with LORENE and pass --lorene")
         eos = eos_from_options(eos_name, K, gamma, gamma_th, log10_p1, gammas)
-        masses = [float(m) for m in baryon_mass.split(",")] if baryon_mass else []
+        masses = [parse_number(m, "--baryon-mass") for m in baryon_mass.split(",")] if baryon_mass else []
         if len(masses) == 1:
             masses *= 2
         if len(masses) != 2:
@@ -361,6 +403,10 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
     with tempfile.TemporaryDirectory() as tmp:
         layout, data, fig = lorene.import_grid(resu, tmp, levels=levels, points=points,
                                                outer=outer_code, symmetry=symmetry)
+        particles = None
+        if n_particles is not None:
+            particles = _bns_particles(resu, tmp, fig, n_particles, settings, particle_path, output)
+            summary["particles"] = {"output": str(particle_path), "n_particles": len(particles["id"])}
     from stages.initial_data.bns import BNS_FIELDS
 
     attrs = lorene.grid_attrs(fig, resu)
@@ -370,7 +416,7 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
                 "lorene": {k: fig[k] for k in ("omega", "mass_adm", "angu_mom", "mass1_b",
                                                "mass2_b", "dist")}}
     if check:
-        summary["checks"] = lorene.check_report(layout, data, attrs)
+        summary["checks"] = lorene.check_report(layout, data, attrs, particles=particles)
     if as_json:
         print_json(summary)
         return
@@ -384,6 +430,11 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
         n = c["constraints"]
         click.echo(f"  H_L2 {n['lorene_matter']['H_L2']:.3e} (vacuum {n['vacuum']['H_L2']:.3e}), "
                    f"M_L2 {n['lorene_matter']['M_L2']:.3e} (vacuum {n['vacuum']['M_L2']:.3e})")
+        if "particle_matter" in n:
+            click.echo(f"  with the particles' T_munu: H_L2 {n['particle_matter']['H_L2']:.3e}, "
+                       f"M_L2 {n['particle_matter']['M_L2']:.3e}")
         click.echo(f"  baryon masses {c['baryon_mass'][0]:.6f}, {c['baryon_mass'][1]:.6f} Msun; "
                    f"M_ADM {c['adm_mass_volume']:.6f} (surface {c['adm_mass_surface']:.6f}); "
                    f"J {c['J']:.6f}")
+    if particle_path is not None:
+        click.echo(f"wrote {summary['particles']['n_particles']} particles to {particle_path}")

@@ -130,6 +130,24 @@ def constraint_check(layout, data, gamma, fd_order=4, sources=None):
     return out, u
 
 
+def particle_sources(layout, data, particles):
+    """(levels, NSOURCE, ...) E, S_i, S_ij of SPH particles on the mesh (METHOD.md 7, 9.3:
+    SPHINCS_ID's compute_parts_constraints): T_munu per particle from its metric
+    `adm_metric` (N, 10) and fluid, mapped by LRE-MOOD onto every level (the particles are a
+    full set, so no mirror images), then the 3+1 sources with the mesh's lapse and shift.
+    Also returns the mapping's MOOD counters."""
+    from stages.coupling import tmunu
+
+    p = particles
+    t = tmunu.particle_tmunu(p["adm_metric"], p["velocity"], p["density"],
+                             p["specific_internal_energy"], p["pressure"])
+    mapped, counters = tmunu.map_to_mesh(layout, p["position"], t, p["baryon_number"] / p["N_star"],
+                                         p["smoothing_length"], images=False)
+    src = np.stack([tmunu.bssn_sources(mapped[level], data[level, :10])
+                    for level in range(layout.levels)])
+    return src, counters
+
+
 def adm_mass_surface(u, layout, fraction=0.8):
     """ADM mass from the conformal factor's flux through the cube at `fraction` of the outer
     boundary (level 0)."""

@@ -398,14 +398,19 @@ def grid_attrs(fig, resu):
     return attrs
 
 
-def check_report(layout, data, attrs, fd_order=4):
+def check_report(layout, data, attrs, fd_order=4, particles=None):
     """The checks of a LORENE grid (bns.constraint_check, bns.integrals) against LORENE's own
     figures: constraint norms with and without the matter, baryon mass per star, ADM mass
-    (surface and volume), J_z; relative differences where LORENE gives a value."""
+    (surface and volume), J_z; relative differences where LORENE gives a value. With
+    `particles` (a binary's particle datasets) also the constraint norms with the particles'
+    T_munu mapped to the mesh (bns.particle_sources), and the MOOD counters of that mapping."""
     from stages.initial_data import bns
 
     gamma = float(attrs["eos_gamma"])
-    norms, u = bns.constraint_check(layout, data, gamma, fd_order)
+    sources = counters = None
+    if particles is not None:
+        sources, counters = bns.particle_sources(layout, data, particles)
+    norms, u = bns.constraint_check(layout, data, gamma, fd_order, sources)
     ints = bns.integrals(layout, data, gamma)
     m_surf = bns.adm_mass_surface(u, layout)
     lor = {"baryon_mass": [float(attrs["lorene_mass1_b"]), float(attrs["lorene_mass2_b"])],
@@ -415,11 +420,14 @@ def check_report(layout, data, attrs, fd_order=4):
     def rel(a, b):
         return (a - b) / b
 
-    return {"constraints": norms,
-            "baryon_mass": ints["baryon_mass"],
-            "baryon_mass_rel_error": [rel(a, b) for a, b in zip(ints["baryon_mass"],
-                                                                 lor["baryon_mass"], strict=True)],
-            "adm_mass_volume": ints["adm_mass_volume"], "adm_mass_surface": m_surf,
-            "adm_mass_rel_error": rel(ints["adm_mass_volume"], lor["adm_mass"]),
-            "J": ints["J_z"], "J_rel_error": rel(ints["J_z"], lor["J"]),
-            "lorene": lor, "finest_dx": layout.dx(layout.levels - 1), "levels": layout.levels}
+    report = {"constraints": norms,
+              "baryon_mass": ints["baryon_mass"],
+              "baryon_mass_rel_error": [rel(a, b) for a, b in zip(ints["baryon_mass"],
+                                                                   lor["baryon_mass"], strict=True)],
+              "adm_mass_volume": ints["adm_mass_volume"], "adm_mass_surface": m_surf,
+              "adm_mass_rel_error": rel(ints["adm_mass_volume"], lor["adm_mass"]),
+              "J": ints["J_z"], "J_rel_error": rel(ints["J_z"], lor["J"]),
+              "lorene": lor, "finest_dx": layout.dx(layout.levels - 1), "levels": layout.levels}
+    if counters is not None:
+        report["particle_mapping"] = counters
+    return report

@@ -203,3 +203,116 @@ def test_cli_import_and_analyze(binary9, tmp_path):
     rep = json.loads(r.stdout)
     assert rep["adm_mass_volume"] == pytest.approx(s["checks"]["adm_mass_volume"], rel=1e-12)
     assert rep["lorene"]["omega_rad_s"] == pytest.approx(OMEGA_REF * 1.016, rel=3e-3)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--baryon-mass", "heavy"], "cannot read --baryon-mass 'heavy'"),
+    (["--baryon-mass", "1.6,x"], "cannot read --baryon-mass 'x'"),
+    (["--particles", "4000"], "-o names the grid file"),
+])
+def test_bad_bns_options_are_one_sentence(tmp_path, args, words):
+    r = run(id_cli, ["bns", "--K", "123.719", "--resolution", "9", *args, "-o", str(tmp_path / "g.h5")])
+    assert r.exit_code == 2 and words in r.output
+    assert len(r.output.strip().splitlines()) == 1
+
+
+# --- particles for the binary (METHOD.md 9.2-9.3) ------------------------------------------------
+
+PARTICLE_ARGS = ["--particles", "4000", "--neighbours", "60", "--apm-iterations", "10",
+                 "--equatorial-symmetry", "--points", "32"]
+
+
+@pytest.fixture(scope="session")
+def particles9(binary9, tmp_path_factory):
+    """APM particles (2 x 2000, 60 neighbours, 10 iterations) on the 9x7x4 binary, the grid
+    on 3 levels of 32 points, and the import's checks (about 15 s)."""
+    from stages.io.particle_file import read_particles
+
+    resu, _ = binary9
+    out = tmp_path_factory.mktemp("particles9") / "bns.nc"
+    r = run(id_cli, ["bns", "--lorene", str(resu), *PARTICLE_ARGS, "--json", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    arrays, eos, _, attrs = read_particles(out.with_suffix(".h5"))
+    return out, json.loads(r.stdout), arrays, attrs
+
+
+@needs_lorene
+def test_binary_particles_baryon_numbers_and_mirror_symmetry(particles9):
+    _, summary, p, attrs = particles9
+    assert summary["particles"]["n_particles"] == 4000
+    one, two = p["star"] == 1, p["star"] == 2
+    assert one.sum() == two.sum() == 2000
+    # each star carries LORENE's baryon mass after the correction, to round-off
+    for m, mb in zip((one, two), attrs["lorene_baryon_mass"], strict=True):
+        assert p["baryon_number"][m].sum() == pytest.approx(mb, rel=1e-14)
+        assert mb == pytest.approx(1.625, rel=1e-5)
+    # equal stars: star 2 is star 1 mirrored (x -> -x), exactly; both are symmetric in z
+    assert np.array_equal(p["position"][two], p["position"][one] * [-1.0, 1.0, 1.0])
+    for k in ("baryon_number", "smoothing_length", "N_star"):
+        assert np.array_equal(p[k][two], p[k][one])
+    half = np.flatnonzero(one)[:1000]
+    assert np.array_equal(p["position"][half + 1000], p["position"][half] * [1.0, 1.0, -1.0])
+    # LORENE's fluid maps as (U^x, U^y, U^z) -> (U^x, -U^y, -U^z) under the mirror
+    assert np.allclose(p["velocity"][two], p["velocity"][one] * [1.0, -1.0, -1.0], rtol=0, atol=1e-12)
+    q = json.loads(attrs["apm_star1"])
+    assert q["nu_ratio"] <= 2.0 and q["table_baryon_mass"] == pytest.approx(1.625, rel=3e-3)
+
+
+@needs_lorene
+def test_binary_particles_reproduce_the_lorene_density(particles9):
+    _, _, p, attrs = particles9
+    for k in (1, 2):
+        q = json.loads(attrs[f"apm_star{k}"])
+        # 2000 particles, 60 neighbours, 10 iterations (measured: interior median 4e-6, p90
+        # 0.12; enclosed baryon number within 0.74 % of M_b at every scaled radius)
+        assert q["interior"]["median"] < 1e-4 and q["interior"]["p90"] < 0.2
+        assert q["enclosed_baryon_error"] < 0.015
+        assert q["outermost_radius_over_surface"] < 1.0
+    # against LORENE's N* at the particles themselves (not the tabulated target): median 2.4e-4
+    err = np.abs(p["N_star"] / p["N_star_target"] - 1.0)
+    assert np.median(err) < 1e-3
+
+
+@needs_lorene
+def test_binary_particles_move_with_the_lorene_fluid(particles9, binary9, tmp_path):
+    from stages.initial_data.bns_particles import fluid_at
+
+    resu, _ = binary9
+    _, _, p, _ = particles9
+    f, fig = lorene.evaluate(resu, p["position"], tmp_path)
+    alpha = f["alpha"]
+    for i, d in enumerate("xyz"):  # v^i = alpha U^i - beta^i (coordinate velocity)
+        assert p["velocity"][:, i] == pytest.approx(alpha * f[f"U_{d}"] - f[f"beta_{d}"], abs=1e-14)
+    sg, w, _ = fluid_at(f)
+    assert p["lorentz_factor"] == pytest.approx(w, rel=1e-14)
+    # rest-frame density from the SPH estimate, cold Gamma = 2 polytrope: P = K n^2
+    assert p["density"] == pytest.approx(p["N_star"] / (sg * w), rel=1e-14)
+    assert p["pressure"] == pytest.approx(K_REF * p["density"] ** 2, rel=1e-6)
+    # on average each star moves with the orbit: <v^y> = Omega x_c (0.141 c) within 1 %
+    omega = units.lorene_omega_to_code(fig["omega"])
+    for k in (1, 2):
+        m = p["star"] == k
+        x_c = np.average(p["position"][m, 0], weights=p["baryon_number"][m])
+        assert np.mean(p["velocity"][m, 1]) == pytest.approx(omega * x_c, rel=1e-2)
+
+
+@needs_lorene
+def test_constraints_with_the_particles_matter(particles9):
+    out, summary, _, _ = particles9
+    c = summary["checks"]["constraints"]
+    h_p, h_l, h_v = (c[k]["H_L2"] for k in ("particle_matter", "lorene_matter", "vacuum"))
+    m_p, m_l = c["particle_matter"]["M_L2"], c["lorene_matter"]["M_L2"]
+    # 2 x 2000 particles on 32 points (finest dx 0.87 = 1.3 km): measured H 1.2e-4 against
+    # 5.1e-6 with the LORENE matter (x 23) and 3.4e-4 in vacuum; M 1.2e-5 against 5.2e-6
+    assert h_p < 40.0 * h_l and h_p < 0.5 * h_v
+    assert m_p < 4.0 * m_l
+    mapping = summary["checks"]["particle_mapping"]
+    assert mapping["points"] == mapping["vacuum"] + sum(v for k, v in mapping.items()
+                                                        if k.startswith("order_"))
+    # sphincs-analyze id on the particle file: per-star figures and the same constraints
+    r = run(analyze, ["id", str(out.with_suffix(".h5")), "--json"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout)
+    assert rep["star1"]["baryon_number_rel_error"] == pytest.approx(0.0, abs=1e-14)
+    assert rep["star2"]["apm"]["mirrored"] is True
+    assert rep["grid"]["constraints"]["particle_matter"]["H_L2"] == pytest.approx(h_p, rel=1e-12)
