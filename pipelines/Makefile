@@ -8,7 +8,7 @@ export PATH := $(BIN):$(PATH)
 .PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
 	tov-cowling cowling-stress bench-cowling bench-coupled \
 	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn gw-teukolsky \
-	bns-lorene-reference
+	bns-lorene-reference tov-dynamic tov-unstable
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
 # 1e5 APM particles on it, the SLy mass-radius sequence, the special-relativistic shock
@@ -95,7 +95,8 @@ tov-cowling:
 	    --plot $(OUT)/cowling/spectrum_$$n.png > $(OUT)/cowling/modes_$$n.json && \
 	  sphincs-analyze run $(OUT)/cowling/run_$$n --json > $(OUT)/cowling/health_$$n.json || exit 1; \
 	done
-	python scripts/cowling_summary.py results/tov-cowling.json \
+	python scripts/modes_summary.py results/tov-cowling.json \
+	  "K = 100, Gamma = 2, rho_c = 1.28e-3 TOV star, Cowling approximation" \
 	  $(foreach n,$(COWLING_N),$(n):$(OUT)/cowling/modes_$(n).json:$(OUT)/cowling/wall_$(n).txt:$(OUT)/cowling/health_$(n).json)
 	python bench/update_readme.py ../README.md results
 
@@ -172,6 +173,39 @@ bssn-robust:
 	  sphincs-analyze constraints $(OUT)/bssn-robust/$$r --json --plot $(OUT)/bssn-robust/$$r.png > $(OUT)/bssn-robust/$$r.json || exit 1; \
 	done
 	python scripts/bssn_summary.py robust results/bssn-robust.json $(foreach r,rho1 rho2 rho1_no_dissipation awa_harmonic_no_dissipation,$(OUT)/bssn-robust/$(r).json)
+
+# The star in its own evolving spacetime (particles and BSSN coupled both ways, METHOD.md 4):
+# DYN_T of star time at DYN_N particles, its F and H1 against the full-GR radial modes, the
+# central density's drift, conservation and the constraints; then the unstable star of the
+# migration test (rho_c = 7.993e-3) without perturbation, which must stop cleanly or settle.
+DYN_N ?= 4000
+DYN_T ?= 10 ms
+DYN_TMIN ?= 0.3 ms
+tov-dynamic:
+	@mkdir -p $(OUT)/tov-dynamic
+	for n in $(DYN_N); do \
+	  sphincs-id tov $(STAR) --particles $$n --neighbours 100 -o $(OUT)/tov-dynamic/star_$$n.h5 && \
+	  /usr/bin/env time -f %e -o $(OUT)/tov-dynamic/wall_$$n.txt \
+	    sphincs-evolve scenes/tov-dynamic.toml --initial $(OUT)/tov-dynamic/star_$$n.h5 \
+	      --out $(OUT)/tov-dynamic/run_$$n --force scene.t_end="$(DYN_T)" && \
+	  sphincs-analyze modes $(OUT)/tov-dynamic/run_$$n --json --t-min "$(DYN_TMIN)" \
+	    --plot $(OUT)/tov-dynamic/spectrum_$$n.png > $(OUT)/tov-dynamic/modes_$$n.json && \
+	  sphincs-analyze run $(OUT)/tov-dynamic/run_$$n --json > $(OUT)/tov-dynamic/health_$$n.json && \
+	  sphincs-analyze constraints $(OUT)/tov-dynamic/run_$$n --json \
+	    --plot $(OUT)/tov-dynamic/constraints_$$n.png > $(OUT)/tov-dynamic/constraints_$$n.json || exit 1; \
+	done
+	python scripts/modes_summary.py results/tov-dynamic.json \
+	  "K = 100, Gamma = 2, rho_c = 1.28e-3 TOV star, particles and BSSN metric coupled" \
+	  $(foreach n,$(DYN_N),$(n):$(OUT)/tov-dynamic/modes_$(n).json:$(OUT)/tov-dynamic/wall_$(n).txt:$(OUT)/tov-dynamic/health_$(n).json)
+
+UNSTABLE_T ?= 1 ms
+tov-unstable:
+	@mkdir -p $(OUT)/tov-unstable
+	sphincs-id tov --eos polytrope --K 100 --gamma 2 --rho-c 7.993e-3 --particles $(firstword $(DYN_N)) --neighbours 100 -o $(OUT)/tov-unstable/star.h5
+	-sphincs-evolve scenes/tov-dynamic.toml --initial $(OUT)/tov-unstable/star.h5 --out $(OUT)/tov-unstable/run --force \
+	  scene.t_end="$(UNSTABLE_T)" grid.outer_boundary=12.0 output.snapshot_every="0.1 ms" output.checkpoint_every="0.1 ms"
+	sphincs-analyze run $(OUT)/tov-unstable/run --json > $(OUT)/tov-unstable/health.json
+	sphincs-analyze constraints $(OUT)/tov-unstable/run --json > $(OUT)/tov-unstable/constraints.json
 
 # Gravitational waves on analytic data: the Teukolsky quadrupole wave evolved at three
 # resolutions (dx = 0.4, 0.27, 0.2 for a pulse of width 1.5) with psi4 on three spheres, its

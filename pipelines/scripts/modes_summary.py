@@ -1,6 +1,9 @@
-"""Collect the tov-cowling mode analyses of several resolutions: F and H1 errors against wall
-time. Writes results/tov-cowling.json, prints a table and, last, one JSON object of the
-highest resolution's frequencies."""
+"""Collect the mode analyses of a star pipeline (tov-cowling, tov-dynamic) at several
+resolutions: F and H1 errors against wall time. Writes RESULT (results/<pipeline>.json), prints
+a table and, last, one JSON object of the highest resolution's frequencies.
+
+    python scripts/modes_summary.py RESULT PROBLEM N:MODES_JSON:WALL:HEALTH_JSON...
+"""
 
 import json
 import sys
@@ -10,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 from machine import machine_info, write_json_atomic  # noqa: E402
 
 
-def main(out_json, *runs):
+def main(out_json, problem, *runs):
     rows = []
     for spec in runs:
         n, modes, wall, diag = spec.split(":")
@@ -21,8 +24,7 @@ def main(out_json, *runs):
                      "F_ref_kHz": rep.get("F_ref_kHz"), "H1_ref_kHz": rep.get("H1_ref_kHz"),
                      "F_error": rep.get("F_error"), "H1_error": rep.get("H1_error"),
                      "duration_ms": rep["duration_ms"], **d})
-    result = {"machine": machine_info(), "problem": "K = 100, Gamma = 2, rho_c = 1.28e-3 TOV star, "
-              "Cowling approximation", "rows": rows}
+    result = {"machine": machine_info(), "problem": problem, "rows": rows}
     write_json_atomic(out_json, result)
     print(f"{'N':>7} {'F [kHz]':>8} {'err F':>8} {'H1 [kHz]':>9} {'err H1':>8} {'wall [s]':>9} "
           f"{'steps':>6} {'max |drho_c|':>12} {'dE/E':>9}")

@@ -35,7 +35,6 @@ from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.refinement import restrict
 from stages.spacetime.tov_metric import tov_bssn
 
-
 # The outer boundary's radiative condition assumes vacuum with 1/r fall-off: keep it at least
 # this many stellar radii out.
 BOUNDARY_MIN = 1.5
