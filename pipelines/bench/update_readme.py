@@ -199,12 +199,24 @@ def table_gw_teukolsky(r):
     return "\n".join(lines)
 
 
+def table_bns_lorene_reference(r):
+    lines = [f"LORENE {r['lorene_version']}; {r['what']}; {r['units']}.", "",
+             "| separation [km] | LORENE points | Ω [rad/s] | M_ADM [Msun] | J [G Msun²/c] | "
+             "virial error | coal wall time [s] |", "|---|---|---|---|---|---|---|"]
+    for c in sorted(r["cases"], key=lambda c: (c["separation_km"], c["resolution"])):
+        nr, nt, nph = {9: (9, 7, 4), 17: (17, 13, 12)}.get(c["resolution"], (c["resolution"],) * 3)
+        lines.append(f"| {c['separation_km']} | {nr}×{nt}×{nph} | {c['omega_rad_s']:.2f} | "
+                     f"{c['M_ADM']:.6f} | {c['J']:.5f} | {c['virial_error']:.1e} | "
+                     f"{c['wall_seconds']:.0f} |")
+    return "\n".join(lines)
+
+
 TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube": table_shocktube,
           "bench_sph": table_bench_sph, "tov-cowling": table_tov_cowling,
           "bench_cowling": table_bench_cowling, "bssn-gauge-wave": table_bssn_wave,
           "bssn-linear-wave": table_bssn_wave, "bssn-robust": table_bssn_robust,
           "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn,
-          "gw-teukolsky": table_gw_teukolsky}
+          "gw-teukolsky": table_gw_teukolsky, "bns-lorene-reference": table_bns_lorene_reference}
 
 
 def _render(name, render, results):
