@@ -357,7 +357,7 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
     matter, the baryon mass per star, the ADM mass and J against LORENE's (as in
     `sphincs-analyze id`). LORENE (GPL-2) runs as separate programs built in lorene/.
 
-    With --particles N, the particle file (initial data for sphincs-evolve) is written beside
+    With --particles N, a particle file (format sphincs-particles, kind initial) is written beside
     the grid file: -o bns.nc gives bns.h5. Each star gets particles of equal baryon number by
     the APM against LORENE's N* = sqrt(gamma) W rho (N split in proportion to the baryon
     masses; for stars within 0.5 % of each other star 2 is star 1 mirrored, x -> -x); the
