@@ -42,17 +42,17 @@ _S = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]], dtype=np.int64)
 
 
 @numba.njit(cache=True)
-def _inverse(g):
+def _inverse(g, inv):
+    """det g, with its inverse written into inv."""
     a, b, c, d, e, f = g[0, 0], g[0, 1], g[0, 2], g[1, 1], g[1, 2], g[2, 2]
     det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c)
-    inv = np.empty((3, 3))
     inv[0, 0] = (d * f - e * e) / det
     inv[0, 1] = inv[1, 0] = (c * e - b * f) / det
     inv[0, 2] = inv[2, 0] = (b * e - c * d) / det
     inv[1, 1] = (a * f - c * c) / det
     inv[1, 2] = inv[2, 1] = (b * c - a * e) / det
     inv[2, 2] = (a * d - b * b) / det
-    return inv, det
+    return det
 
 
 @numba.njit(cache=True)
@@ -65,107 +65,124 @@ def _dot(g, a, b):
 
 
 @numba.njit(cache=True)
-def _tetrad(g, gi, det, x, y, z):
-    """(n_s, mb) spatial parts of the BCL tetrad at (x, y, z); n_s real, mb complex."""
-    v1 = np.array([-y, x + 1e-15, 0.0])
-    v2 = np.array([x, y, z])
-    w = np.empty(3)  # eps_dbc v1^b v2^c, lowered-index cross product
-    w[0] = v1[1] * v2[2] - v1[2] * v2[1]
-    w[1] = v1[2] * v2[0] - v1[0] * v2[2]
-    w[2] = v1[0] * v2[1] - v1[1] * v2[0]
-    v3 = np.sqrt(det) * (gi @ w)
-    e_ph = v1 / np.sqrt(_dot(g, v1, v1))
-    v2 = v2 - _dot(g, v2, e_ph) * e_ph
-    e_r = v2 / np.sqrt(_dot(g, v2, v2))
-    v3 = v3 - _dot(g, v3, e_ph) * e_ph - _dot(g, v3, e_r) * e_r
-    e_th = v3 / np.sqrt(_dot(g, v3, v3))
+def _tetrad(g, gi, det, x, y, z, v, mb):
+    """The BCL tetrad at (x, y, z): v[0] = e_ph, v[1] = e_r, v[2] = e_th (v (4, 3) scratch, row
+    3 a work vector); mb = (e_th - i e_ph)/sqrt2 (complex (3,))."""
+    e_ph, e_r, e_th, w = v[0], v[1], v[2], v[3]
+    e_ph[0], e_ph[1], e_ph[2] = -y, x + 1e-15, 0.0
+    e_r[0], e_r[1], e_r[2] = x, y, z
+    # eps_dbc v1^b v2^c (lowered-index cross product), raised with sqrt(gamma) gamma^ad
+    w[0] = e_ph[1] * e_r[2] - e_ph[2] * e_r[1]
+    w[1] = e_ph[2] * e_r[0] - e_ph[0] * e_r[2]
+    w[2] = e_ph[0] * e_r[1] - e_ph[1] * e_r[0]
+    sq = math.sqrt(det)
+    for a in range(3):
+        e_th[a] = sq * (gi[a, 0] * w[0] + gi[a, 1] * w[1] + gi[a, 2] * w[2])
+    e_ph /= math.sqrt(_dot(g, e_ph, e_ph))
+    e_r -= _dot(g, e_r, e_ph) * e_ph
+    e_r /= math.sqrt(_dot(g, e_r, e_r))
+    c_ph, c_r = _dot(g, e_th, e_ph), _dot(g, e_th, e_r)
+    e_th -= c_ph * e_ph + c_r * e_r
+    e_th /= math.sqrt(_dot(g, e_th, e_th))
     s = 1.0 / math.sqrt(2.0)
-    return -s * e_r, s * (e_th - 1j * e_ph)
+    for a in range(3):
+        mb[a] = s * (e_th[a] - 1j * e_ph[a])
+
+
+@numba.njit(cache=True)
+def _psi4_point(f, i, j, k, x, y, z, idx, order, g, kk, dg, ddg, dk, gi, G1, G2, R, ric, ku,
+                v, mb):
+    """psi4 at grid point (i, j, k), position (x, y, z); the rest are scratch arrays."""
+    for a in range(3):
+        for b in range(3):
+            p = _S[a, b]
+            g[a, b] = f[p, i, j, k]
+            kk[a, b] = f[6 + p, i, j, k]
+            for c in range(3):
+                dg[a, b, c] = d1(f, p, i, j, k, c, order) * idx
+                dk[a, b, c] = d1(f, 6 + p, i, j, k, c, order) * idx
+                for d in range(c, 3):
+                    ddg[a, b, c, d] = d2(f, p, i, j, k, c, d, order) * idx * idx
+                    ddg[a, b, d, c] = ddg[a, b, c, d]
+    det = _inverse(g, gi)
+    # Christoffel symbols of the first (G1_kij) and second (G2^m_ij) kind
+    for c in range(3):
+        for a in range(3):
+            for b in range(3):
+                G1[c, a, b] = 0.5 * (dg[c, b, a] + dg[c, a, b] - dg[a, b, c])
+    for m in range(3):
+        for a in range(3):
+            for b in range(3):
+                s = 0.0
+                for c in range(3):
+                    s += gi[m, c] * G1[c, a, b]
+                G2[m, a, b] = s
+    # Riemann R_abcd = (g_ad,bc + g_bc,ad - g_ac,bd - g_bd,ac)/2 + g_pq (G^p_bc G^q_ad - G^p_bd G^q_ac)
+    for a in range(3):
+        for b in range(3):
+            for c in range(3):
+                for d in range(3):
+                    s = 0.5 * (ddg[a, d, b, c] + ddg[b, c, a, d] - ddg[b, d, a, c]
+                               - ddg[a, c, b, d])
+                    for p in range(3):
+                        s += G1[p, a, d] * G2[p, b, c] - G1[p, a, c] * G2[p, b, d]
+                    R[a, b, c, d] = s
+    for b in range(3):
+        for d in range(3):
+            s = 0.0
+            for a in range(3):
+                for c in range(3):
+                    s += gi[a, c] * R[a, b, c, d]
+            ric[b, d] = s
+            ku[b, d] = gi[b, 0] * kk[0, d] + gi[b, 1] * kk[1, d] + gi[b, 2] * kk[2, d]  # K^b_d
+    trk = ku[0, 0] + ku[1, 1] + ku[2, 2]
+    _tetrad(g, gi, det, x, y, z, v, mb)
+    sn = -1.0 / math.sqrt(2.0)  # n_s = -e_r / sqrt2, nn = 1/sqrt2
+    nn = 1.0 / math.sqrt(2.0)
+    e_r = v[1]
+    psi = 0j
+    for jj in range(3):
+        for ll in range(3):
+            mm = mb[jj] * mb[ll]
+            kkl = kk[jj, 0] * ku[0, ll] + kk[jj, 1] * ku[1, ll] + kk[jj, 2] * ku[2, ll]
+            psi += nn * nn * (ric[jj, ll] - kkl + trk * kk[jj, ll]) * mm  # Ricci equation
+            for kq in range(3):
+                dkk = dk[jj, ll, kq] - dk[jj, kq, ll]  # Codazzi: D_k K_jl - D_l K_jk
+                for p in range(3):
+                    dkk += -G2[p, kq, jj] * kk[p, ll] + G2[p, ll, jj] * kk[p, kq]
+                psi += 2.0 * nn * dkk * sn * e_r[kq] * mm
+                for ii in range(3):
+                    rp = R[ii, jj, kq, ll] + kk[ii, kq] * kk[jj, ll] - kk[ii, ll] * kk[jj, kq]
+                    psi += rp * sn * sn * e_r[ii] * e_r[kq] * mm  # Gauss
+    return -psi
 
 
 @numba.njit(cache=True, parallel=True)
-def psi4_at(f, points, origin, dx, order):
-    """psi4 (complex) at the grid points `points` (n, 3) of one level; f (12, nx, ny, nz) holds
-    gamma_ij then K_ij (six components each, bssn_vars.PAIRS order)."""
+def _psi4_at(f, points, origin, dx, order, chunks):
     n = points.shape[0]
     out = np.empty(n, dtype=np.complex128)
     idx = 1.0 / dx
-    for q in prange(n):
-        i, j, k = points[q, 0], points[q, 1], points[q, 2]
-        g = np.empty((3, 3))
-        kk = np.empty((3, 3))
-        dg = np.empty((3, 3, 3))  # d_c g_ab
-        ddg = np.empty((3, 3, 3, 3))  # d_c d_d g_ab
-        dk = np.empty((3, 3, 3))  # d_c K_ab
-        for a in range(3):
-            for b in range(3):
-                p = _S[a, b]
-                g[a, b] = f[p, i, j, k]
-                kk[a, b] = f[6 + p, i, j, k]
-                for c in range(3):
-                    dg[a, b, c] = d1(f, p, i, j, k, c, order) * idx
-                    dk[a, b, c] = d1(f, 6 + p, i, j, k, c, order) * idx
-                    for d in range(c, 3):
-                        ddg[a, b, c, d] = d2(f, p, i, j, k, c, d, order) * idx * idx
-                        ddg[a, b, d, c] = ddg[a, b, c, d]
-        gi, det = _inverse(g)
-        # Christoffel symbols of the first (G1_kij) and second (G2^m_ij) kind
-        G1 = np.empty((3, 3, 3))
-        for c in range(3):
-            for a in range(3):
-                for b in range(3):
-                    G1[c, a, b] = 0.5 * (dg[c, b, a] + dg[c, a, b] - dg[a, b, c])
-        G2 = np.zeros((3, 3, 3))
-        for m in range(3):
-            for a in range(3):
-                for b in range(3):
-                    for c in range(3):
-                        G2[m, a, b] += gi[m, c] * G1[c, a, b]
-        # Riemann R_abcd = (g_ad,bc + g_bc,ad - g_ac,bd - g_bd,ac)/2 + g_pq (G^p_bc G^q_ad - G^p_bd G^q_ac)
-        R = np.empty((3, 3, 3, 3))
-        for a in range(3):
-            for b in range(3):
-                for c in range(3):
-                    for d in range(3):
-                        s = 0.5 * (ddg[a, d, b, c] + ddg[b, c, a, d] - ddg[b, d, a, c]
-                                   - ddg[a, c, b, d])
-                        for p in range(3):
-                            s += G1[p, a, d] * G2[p, b, c] - G1[p, a, c] * G2[p, b, d]
-                        R[a, b, c, d] = s
-        ric = np.zeros((3, 3))
-        for b in range(3):
-            for d in range(3):
-                for a in range(3):
-                    for c in range(3):
-                        ric[b, d] += gi[a, c] * R[a, b, c, d]
-        ku = gi @ kk  # K^a_b
-        trk = ku[0, 0] + ku[1, 1] + ku[2, 2]
-        x = origin[0] + i * dx
-        y = origin[1] + j * dx
-        z = origin[2] + k * dx
-        ns, mb = _tetrad(g, gi, det, x, y, z)
-        nn = 1.0 / math.sqrt(2.0)
-        psi = 0j
-        for jj in range(3):
-            for ll in range(3):
-                mm = mb[jj] * mb[ll]
-                # Ricci-equation term
-                kkl = 0.0
-                for p in range(3):
-                    kkl += kk[jj, p] * ku[p, ll]
-                psi += nn * nn * (ric[jj, ll] - kkl + trk * kk[jj, ll]) * mm
-                for kq in range(3):
-                    # Codazzi term D_k K_jl - D_l K_jk
-                    dkk = dk[jj, ll, kq] - dk[jj, kq, ll]
-                    for p in range(3):
-                        dkk += -G2[p, kq, jj] * kk[p, ll] + G2[p, ll, jj] * kk[p, kq]
-                    psi += 2.0 * nn * dkk * ns[kq] * mm
-                    for ii in range(3):
-                        rp = (R[ii, jj, kq, ll] + kk[ii, kq] * kk[jj, ll]
-                              - kk[ii, ll] * kk[jj, kq])
-                        psi += rp * ns[ii] * ns[kq] * mm
-        out[q] = -psi
+    for c in prange(chunks):
+        g, kk, gi = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+        ric, ku = np.empty((3, 3)), np.empty((3, 3))
+        dg, dk = np.empty((3, 3, 3)), np.empty((3, 3, 3))
+        G1, G2 = np.empty((3, 3, 3)), np.empty((3, 3, 3))
+        ddg, R = np.empty((3, 3, 3, 3)), np.empty((3, 3, 3, 3))
+        v, mb = np.empty((4, 3)), np.empty(3, dtype=np.complex128)
+        for q in range(c * n // chunks, (c + 1) * n // chunks):
+            i, j, k = points[q, 0], points[q, 1], points[q, 2]
+            out[q] = _psi4_point(f, i, j, k, origin[0] + i * dx, origin[1] + j * dx,
+                                 origin[2] + k * dx, idx, order, g, kk, dg, ddg, dk, gi, G1,
+                                 G2, R, ric, ku, v, mb)
     return out
+
+
+def psi4_at(f, points, origin, dx, order):
+    """psi4 (complex) at the grid points `points` (n, 3) of one level; f (12, nx, ny, nz) holds
+    gamma_ij then K_ij (six components each, bssn_vars.PAIRS order). Parallel over chunks of
+    points, each with its own scratch tensors (nothing is allocated per point)."""
+    chunks = max(1, min(len(points), 8 * numba.get_num_threads()))
+    return _psi4_at(f, points, origin, dx, order, chunks)
 
 
 def physical_fields(u):
