@@ -337,10 +337,11 @@ def _bns_particles(resu, workdir, fig, n, settings, path, grid_path):
               help="compute the constraints, masses and J of the imported data.")
 @click.option("--particles", "n_particles", type=int, default=None,
               help="also place this many SPH particles (both stars) by the APM and write them "
-                   "to OUTPUT with the suffix .h5.")
+                   "beside the grid file with the suffix .h5.")
 @particle_options
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
-              help="write the grid file (NetCDF, one group per level) here, e.g. bns.nc.")
+              help="the grid file (NetCDF, one group per level), e.g. bns.nc; or, with "
+                   "--particles, the particle file bns.h5 (the grid file is then bns.nc).")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object.")
 @guarded
 def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, separation,
@@ -358,7 +359,7 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
     `sphincs-analyze id`). LORENE (GPL-2) runs as separate programs built in lorene/.
 
     With --particles N, a particle file (format sphincs-particles, kind initial) is written beside
-    the grid file: -o bns.nc gives bns.h5. Each star gets particles of equal baryon number by
+    the grid file: -o bns.nc or -o bns.h5 gives both bns.nc and bns.h5. Each star gets particles of equal baryon number by
     the APM against LORENE's N* = sqrt(gamma) W rho (N split in proportion to the baryon
     masses; for stars within 0.5 % of each other star 2 is star 1 mirrored, x -> -x); the
     final correction makes each star's baryon number its LORENE M_b. Velocities are the
@@ -373,12 +374,16 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
 
     summary = {}
     settings = particle_path = None
+    grid_path = Path(output)
+    if grid_path.suffix == ".h5":  # -o bns.h5: the particle file, with the grid file bns.nc
+        if n_particles is None:
+            raise UserInputError(f"-o {output} names a particle file: add --particles N, or name "
+                                 f"the grid file (NetCDF, e.g. bns.nc)")
+        grid_path = grid_path.with_suffix(".nc")
+    output = str(grid_path)
     if n_particles is not None:
         settings = _settings(kernel, neighbours, apm_iterations, equatorial_symmetry, seed)
-        particle_path = Path(output).with_suffix(".h5")
-        if particle_path == Path(output):
-            raise UserInputError(f"-o names the grid file (NetCDF, e.g. bns.nc), not '{output}': "
-                                 f"the particles go beside it with the suffix .h5")
+        particle_path = grid_path.with_suffix(".h5")
     if resu is None:
         if eos_name.lower() != "polytrope":
             raise UserInputError(f"LORENE's Bin_star driver is run here only for a polytrope, not "

@@ -211,12 +211,28 @@ def table_bns_lorene_reference(r):
     return "\n".join(lines)
 
 
+def table_bench_coupled(r):
+    lines = [stamp(r["machine"]), "",
+             "Seconds per SSP-RK3 step (three stages), tov-dynamic scene (2 levels of 24^3, octant), "
+             f"Wendland C6 with {r['rows'][0]['neighbours']} neighbours.", "",
+             "| N | total | SPH | Hermite (metric, d_t metric) | con2prim | sources | LRE-MOOD | "
+             "BSSN RHS | other (BSSN update, ghosts, constraints) | dt |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for row in r["rows"]:
+        lines.append(f"| {row['n_particles']} | {row['seconds_per_step']:.3f} | {row['sph']:.3f} | "
+                     f"{row['hermite']:.3f} | {row['con2prim']:.4f} | {row['sources']:.4f} | "
+                     f"{row['lre_mood']:.3f} | {row['bssn_rhs']:.4f} | {row['other']:.3f} | "
+                     f"{row['dt']:.3f} |")
+    return "\n".join(lines)
+
+
 TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube": table_shocktube,
           "bench_sph": table_bench_sph, "tov-cowling": table_tov_cowling,
           "bench_cowling": table_bench_cowling, "bssn-gauge-wave": table_bssn_wave,
           "bssn-linear-wave": table_bssn_wave, "bssn-robust": table_bssn_robust,
           "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn,
-          "gw-teukolsky": table_gw_teukolsky, "bns-lorene-reference": table_bns_lorene_reference}
+          "gw-teukolsky": table_gw_teukolsky, "bns-lorene-reference": table_bns_lorene_reference,
+          "bench_coupled": table_bench_coupled}
 
 
 def _render(name, render, results):

@@ -205,13 +205,13 @@ def test_cli_import_and_analyze(binary9, tmp_path):
     assert rep["lorene"]["omega_rad_s"] == pytest.approx(OMEGA_REF * 1.016, rel=3e-3)
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--baryon-mass", "heavy"], "cannot read --baryon-mass 'heavy'"),
-    (["--baryon-mass", "1.6,x"], "cannot read --baryon-mass 'x'"),
-    (["--particles", "4000"], "-o names the grid file"),
+@pytest.mark.parametrize("args, output, words", [
+    (["--baryon-mass", "heavy"], "g.nc", "cannot read --baryon-mass 'heavy'"),
+    (["--baryon-mass", "1.6,x"], "g.nc", "cannot read --baryon-mass 'x'"),
+    ([], "g.h5", "names a particle file: add --particles N"),
 ])
-def test_bad_bns_options_are_one_sentence(tmp_path, args, words):
-    r = run(id_cli, ["bns", "--K", "123.719", "--resolution", "9", *args, "-o", str(tmp_path / "g.h5")])
+def test_bad_bns_options_are_one_sentence(tmp_path, args, output, words):
+    r = run(id_cli, ["bns", "--K", "123.719", "--resolution", "9", *args, "-o", str(tmp_path / output)])
     assert r.exit_code == 2 and words in r.output
     assert len(r.output.strip().splitlines()) == 1
 
@@ -229,9 +229,10 @@ def particles9(binary9, tmp_path_factory):
     from stages.io.particle_file import read_particles
 
     resu, _ = binary9
-    out = tmp_path_factory.mktemp("particles9") / "bns.nc"
+    out = tmp_path_factory.mktemp("particles9") / "bns.h5"  # the issue's -o: grid file bns.nc
     r = run(id_cli, ["bns", "--lorene", str(resu), *PARTICLE_ARGS, "--json", "-o", str(out)])
     assert r.exit_code == 0, r.output
+    assert out.with_suffix(".nc").is_file()
     arrays, eos, _, attrs = read_particles(out.with_suffix(".h5"))
     return out, json.loads(r.stdout), arrays, attrs
 
