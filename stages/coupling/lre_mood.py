@@ -24,6 +24,17 @@ particle: the reaching particle of smallest h has |r_b - r_g| < 2 h_b <= 2 hbar_
 stellar surface R_g shrinks to the few surface particles that still reach, so the fitted set
 thins out smoothly to nothing at the edge of the SPH support.
 
+Surface (our choice, `fill_kernel`): a regression estimates the particles' field, and just
+outside a surface it returns the value of the few particles that still reach, the surface
+layer's density, out to 2h beyond the last particle; for a star that is a shell of spurious
+matter (measured: 36 % more mass-energy than the star on the tov-dynamic mesh, 4000
+particles). Multiplying the estimate by min(1, phi_g / FILL_FULL), with the particles' volume
+fraction phi_g = sum_b V_b W(|r_b - r_g|, h_b) (1 inside to the SPH partition of unity, falling
+to 0 across the last 2h, exactly 0 where no particle reaches), lets the matter end as the SPH
+density does: the LRE inside, a kernel-like fade (METHOD.md 7.1) across the surface, and the
+mapped T_00 integrates to sum_b V_b T_00,b. (FILL_FULL: the trade-off is measured at its
+definition.)
+
 MOOD (Clain, Diot & Loubere 2011, J. Comput. Phys. 230, 4028): try p = p_max, then lower,
 and accept the first order whose estimate passes every a posteriori check:
   * enough particles: at least 2 per basis term (8, 20, 40, 70 for p = 1..4);
@@ -96,12 +107,19 @@ def _tables(p_max):
     return parent, axis, pair
 
 
+# The volume fraction at and above which a point counts as inside the particles. Measured on
+# the tov-dynamic star (4000 particles, 100 neighbours), whose interior mesh points have
+# phi_g = 0.886 to 1.062 (median 1.024): 1.0 keeps the mapped mass-energy within 0.6 % of the
+# star's but lowers 6 % of the interior points by up to 11 %; 0.85 leaves the interior alone
+# but adds 3 % at the surface. Mass first.
+FILL_FULL = 1.0
+
 # 165 distinct moments build the 35 x 35 matrix of p = 4: a quarter of the products.
 _PARENT, _AXIS, _PAIR = _tables(P_MAX)
 
 
 def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extrema_tol=0.01,
-                 cond_max=1e8, kernel="wendland_c2"):
+                 cond_max=1e8, kernel="wendland_c2", fill_kernel=None):
     """LRE + MOOD estimate of particle fields at grid points (module docstring, METHOD.md 7.2).
 
     pos (n,3), values (n,ncomp) (e.g. T_munu per particle), volume (n,) coordinate volumes
@@ -110,6 +128,9 @@ def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extr
     out >= 0 (default: component 0, T_00); () for none. extrema_tol: relative slack of the
     no-new-extremum check, None to switch it off. cond_max: largest accepted condition bound
     of the scaled moment matrix. kernel: the weight function W (stages/physics/kernels.py).
+    fill_kernel: the particles' SPH kernel; if given, the estimate is multiplied by
+    min(1, phi_g / FILL_FULL), phi_g = sum_b V_b W(|r_b - r_g|, h_b) the particles' volume
+    fraction (module docstring, "Surface").
 
     Returns (out (m,ncomp), order (m,) int8, counters): order is the accepted degree, -1 at
     vacuum points (out exactly 0 there). counters: "points", "vacuum", "order_0".."order_<p_max>"
@@ -127,11 +148,15 @@ def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extr
 
     tree = build_tree(pos)  # once per call, shared by every point
     th = h[tree.perm]
-    radius, count = _supports(points, tree.pos, th, node_max(tree, h), tree.start, tree.end,
-                              tree.lo, tree.hi)
-    out, order, flags = _fit(points, radius, count, tree.pos, values[tree.perm],
-                             volume[tree.perm], tree.start, tree.end, tree.lo, tree.hi, p_max,
-                             mask, tol, float(cond_max), kid, _PARENT, _AXIS, _PAIR)
+    tvol = volume[tree.perm]
+    fill_kid = -1 if fill_kernel is None else kernel_id(fill_kernel)
+    radius, count, fill = _supports(points, tree.pos, th, tvol, node_max(tree, h), tree.start,
+                                    tree.end, tree.lo, tree.hi, fill_kid)
+    out, order, flags = _fit(points, radius, count, tree.pos, values[tree.perm], tvol,
+                             tree.start, tree.end, tree.lo, tree.hi, p_max, mask, tol,
+                             float(cond_max), kid, _PARENT, _AXIS, _PAIR)
+    if fill_kernel is not None:
+        out *= np.minimum(fill / FILL_FULL, 1.0)[:, None]
     return out, order, _counters(order, flags, p_max)
 
 
@@ -223,10 +248,11 @@ def _counters(order, flags, p_max):
 
 
 @numba.njit(cache=True)
-def _reach(x, y, z, tpos, th, node_hmax, start, end, lo, hi, stack):
-    """(number, sum of h) of the particles b with |r_b - r| < 2 h_b (node_hmax prunes)."""
+def _reach(x, y, z, tpos, th, tvol, node_hmax, start, end, lo, hi, stack, fill_kid):
+    """(number, sum of h, sum of V_b W(|r_b - r|, h_b)) of the particles b with
+    |r_b - r| < 2 h_b (node_hmax prunes); the last with kernel fill_kid, 0 if fill_kid < 0."""
     first_leaf = (start.size - 1) // 2
-    n, h_sum = 0, 0.0
+    n, h_sum, fill = 0, 0.0, 0.0
     stack[0] = 0
     sp = 1
     while sp > 0:
@@ -239,13 +265,16 @@ def _reach(x, y, z, tpos, th, node_hmax, start, end, lo, hi, stack):
             for i in range(start[node], end[node]):
                 dx, dy, dz = tpos[i, 0] - x, tpos[i, 1] - y, tpos[i, 2] - z
                 reach = 2.0 * th[i]
-                if dx * dx + dy * dy + dz * dz < reach * reach:
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < reach * reach:
                     n += 1
                     h_sum += th[i]
+                    if fill_kid >= 0:
+                        fill += tvol[i] * w(np.sqrt(r2), th[i], fill_kid)
         else:
             stack[sp], stack[sp + 1] = 2 * node + 2, 2 * node + 1
             sp += 2
-    return n, h_sum
+    return n, h_sum, fill
 
 
 @numba.njit(cache=True)
@@ -274,22 +303,26 @@ def _ball(x, y, z, radius2, tpos, start, end, lo, hi, stack, out, write):
 
 
 @numba.njit(parallel=True, cache=True)
-def _supports(points, tpos, th, node_hmax, start, end, lo, hi):
-    """R_g = 2 hbar_g (0 for vacuum) and the number of particles inside R_g, per point."""
+def _supports(points, tpos, th, tvol, node_hmax, start, end, lo, hi, fill_kid):
+    """R_g = 2 hbar_g (0 for vacuum), the number of particles inside R_g and the particles'
+    volume fraction sum_b V_b W(|r_b - r_g|, h_b) (kernel fill_kid; 0 if fill_kid < 0), per
+    point."""
     m = points.shape[0]
     radius = np.zeros(m)
     count = np.zeros(m, np.int64)
+    fill = np.zeros(m)
     for block in prange((m + _BLOCK - 1) // _BLOCK):
         stack = np.empty(MAX_DEPTH, np.int64)
         nothing = np.empty(0, np.int64)
         for g in range(block * _BLOCK, min(m, (block + 1) * _BLOCK)):
             x, y, z = points[g, 0], points[g, 1], points[g, 2]
-            n, h_sum = _reach(x, y, z, tpos, th, node_hmax, start, end, lo, hi, stack)
+            n, h_sum, fill[g] = _reach(x, y, z, tpos, th, tvol, node_hmax, start, end, lo, hi,
+                                       stack, fill_kid)
             if n > 0:
                 r = 2.0 * h_sum / n
                 radius[g] = r
                 count[g] = _ball(x, y, z, r * r, tpos, start, end, lo, hi, stack, nothing, False)
-    return radius, count
+    return radius, count, fill
 
 
 # --- the fit ----------------------------------------------------------------------------------

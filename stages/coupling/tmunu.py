@@ -87,17 +87,19 @@ def with_mirror_images(layout, pos, values, volume, h, reach=4.0):
     return pos, values, volume, h
 
 
-def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, images=True):
+def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, images=True, sph_kernel=None):
     """(levels, 10, nx, ny, nz) T_munu on every point of every level (ghosts included) and the
     summed MOOD counters of all levels. images: the particles fill only the mesh's kept part
-    (add their mirror images); False for a full particle set on a mirrored mesh."""
+    (add their mirror images); False for a full particle set on a mirrored mesh. sph_kernel:
+    the particles' kernel, to let the matter end at their surface (lre_mood, "Surface")."""
     pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
     if images:
         pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
     # every level's points in one LRE-MOOD call: one tree and one pass for the whole mesh
     points = np.concatenate([np.stack(np.broadcast_arrays(*layout.coordinates(level)),
                                       axis=-1).reshape(-1, 3) for level in range(layout.levels)])
-    est, _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points, p_max=p_max, positive=(0,))
+    est, _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points, p_max=p_max, positive=(0,),
+                                           fill_kernel=sph_kernel)
     out = np.ascontiguousarray(est.T.reshape(10, layout.levels, *layout.shape).swapaxes(0, 1))
     return out, totals
 

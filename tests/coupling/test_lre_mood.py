@@ -153,6 +153,31 @@ def test_sharp_surface_no_new_extrema_no_negatives_vacuum_is_zero():
     assert np.any(raw_order[shell] > order[shell])
 
 
+def test_surface_fill_ends_the_matter_with_the_particles():
+    # A regression alone returns the surface layer's value out to 2h beyond the last particle
+    # (a shell of spurious matter); times the volume fraction the matter ends as the SPH
+    # density does, the interior is untouched, and the mapped T0 integrates to sum V_b T0_b.
+    pos, values, volume, h = star(n=20)
+    h = 1.4 * h  # 2.1 spacings (~300 neighbours): a kernel sum as even as a relaxed star's
+    dx = volume[0] ** (1.0 / 3.0)
+    g = (np.arange(-32, 32) + 0.5) * (1.2 / 64)
+    points = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    radii = np.linalg.norm(points, axis=1)
+    plain, order, _ = map_to_level(pos, values, volume, h, points)
+    filled, order_f, _ = map_to_level(pos, values, volume, h, points, fill_kernel="wendland_c6")
+    np.testing.assert_array_equal(order, order_f)
+    r_star = np.linalg.norm(pos, axis=1).max()
+    inner = radii < r_star - 2.5 * h[0]
+    # inside, only where the kernel sum dips below 1 (lattice noise), and little on average
+    assert np.mean(filled[inner, 0] / plain[inner, 0]) > 0.98  # measured 0.989
+    cell = (1.2 / 64) ** 3
+    particles = np.sum(volume * values[:, 0])
+    assert abs(np.sum(filled[:, 0]) * cell / particles - 1.0) < 0.01  # measured -0.4 %
+    assert np.sum(plain[:, 0]) * cell / particles - 1.0 > 0.5  # the shell: measured +87 %
+    outside = radii > r_star + dx
+    assert filled[outside, 0].max() < 0.25 * plain[outside, 0].max()  # measured 0.13
+
+
 def test_jump_is_mapped_without_gibbs_overshoot():
     pos, dx = lattice(24, -0.5, 0.5, seed=4)
     r = np.linalg.norm(pos, axis=1)
