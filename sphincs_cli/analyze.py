@@ -115,7 +115,8 @@ def _bns_particle_report(path):
         raise UserInputError(f"the grid file {grid} of {path} is missing: the particle-mapped "
                              f"constraints need it beside the particle file")
     layout, _, data, grid_attrs = read_grid(str(grid))
-    report["grid"] = check_report(layout, data, grid_attrs, particles=arrays)
+    kernel = json.loads(attrs.get("apm_settings", "{}")).get("kernel", "wendland_c6")
+    report["grid"] = check_report(layout, data, grid_attrs, particles=arrays, kernel=kernel)
     return report
 
 

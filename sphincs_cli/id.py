@@ -421,7 +421,8 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
                 "lorene": {k: fig[k] for k in ("omega", "mass_adm", "angu_mom", "mass1_b",
                                                "mass2_b", "dist")}}
     if check:
-        summary["checks"] = lorene.check_report(layout, data, attrs, particles=particles)
+        summary["checks"] = lorene.check_report(layout, data, attrs, particles=particles,
+                                                kernel=settings.kernel if settings else "wendland_c6")
     if as_json:
         print_json(summary)
         return

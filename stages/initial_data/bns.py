@@ -130,19 +130,21 @@ def constraint_check(layout, data, gamma, fd_order=4, sources=None):
     return out, u
 
 
-def particle_sources(layout, data, particles):
+def particle_sources(layout, data, particles, kernel="wendland_c6"):
     """(levels, NSOURCE, ...) E, S_i, S_ij of SPH particles on the mesh (METHOD.md 7, 9.3:
     SPHINCS_ID's compute_parts_constraints): T_munu per particle from its metric
     `adm_metric` (N, 10) and fluid, mapped by LRE-MOOD onto every level (the particles are a
-    full set, so no mirror images), then the 3+1 sources with the mesh's lapse and shift.
-    Also returns the mapping's MOOD counters."""
+    full set, so no mirror images; `kernel` the particles' SPH kernel, so that the matter ends
+    at their surface), then the 3+1 sources with the mesh's lapse and shift. Also returns the
+    mapping's MOOD counters."""
     from stages.coupling import tmunu
 
     p = particles
     t = tmunu.particle_tmunu(p["adm_metric"], p["velocity"], p["density"],
                              p["specific_internal_energy"], p["pressure"])
     mapped, counters = tmunu.map_to_mesh(layout, p["position"], t, p["baryon_number"] / p["N_star"],
-                                         p["smoothing_length"], images=False)
+                                         p["smoothing_length"], images=False,
+                                         sph_kernel=kernel)
     src = np.stack([tmunu.bssn_sources(mapped[level], data[level, :10])
                     for level in range(layout.levels)])
     return src, counters

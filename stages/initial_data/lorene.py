@@ -398,7 +398,7 @@ def grid_attrs(fig, resu):
     return attrs
 
 
-def check_report(layout, data, attrs, fd_order=4, particles=None):
+def check_report(layout, data, attrs, fd_order=4, particles=None, kernel="wendland_c6"):
     """The checks of a LORENE grid (bns.constraint_check, bns.integrals) against LORENE's own
     figures: constraint norms with and without the matter, baryon mass per star, ADM mass
     (surface and volume), J_z; relative differences where LORENE gives a value. With
@@ -409,7 +409,7 @@ def check_report(layout, data, attrs, fd_order=4, particles=None):
     gamma = float(attrs["eos_gamma"])
     sources = counters = None
     if particles is not None:
-        sources, counters = bns.particle_sources(layout, data, particles)
+        sources, counters = bns.particle_sources(layout, data, particles, kernel)
     norms, u = bns.constraint_check(layout, data, gamma, fd_order, sources)
     ints = bns.integrals(layout, data, gamma)
     m_surf = bns.adm_mass_surface(u, layout)

@@ -303,10 +303,11 @@ def test_constraints_with_the_particles_matter(particles9):
     c = summary["checks"]["constraints"]
     h_p, h_l, h_v = (c[k]["H_L2"] for k in ("particle_matter", "lorene_matter", "vacuum"))
     m_p, m_l = c["particle_matter"]["M_L2"], c["lorene_matter"]["M_L2"]
-    # 2 x 2000 particles (median h 1.13) on 32 points (finest dx 1.90): measured H 1.2e-4 against
-    # 5.1e-6 with the LORENE matter (x 23) and 3.4e-4 in vacuum; M 1.2e-5 against 5.2e-6
-    assert h_p < 40.0 * h_l and h_p < 0.5 * h_v
-    assert m_p < 4.0 * m_l
+    # 2 x 2000 particles (median h 1.13) on 32 points (finest dx 1.90): measured H 1.9e-5 against
+    # 5.1e-6 with the LORENE matter (x 3.75) and 3.4e-4 in vacuum; M 5.5e-6 against 5.2e-6
+    # (without the surface fill of the mapping: H 1.2e-4, M 1.2e-5)
+    assert h_p < 8.0 * h_l and h_p < 0.1 * h_v
+    assert m_p < 1.5 * m_l
     mapping = summary["checks"]["particle_mapping"]
     assert mapping["points"] == mapping["vacuum"] + sum(v for k, v in mapping.items()
                                                         if k.startswith("order_"))
