@@ -31,10 +31,10 @@ from stages.analyze import waveform as wf  # noqa: E402
 from stages.analyze.gw_signals import binary_strain, chirp  # noqa: E402
 from stages.io.scene import load_scene  # noqa: E402
 from stages.physics.harmonics import modes_list, sylm  # noqa: E402
-from stages.spacetime import bssn_vars as bv  # noqa: E402
 from stages.spacetime import teukolsky  # noqa: E402
 from stages.spacetime.mesh import MeshLayout  # noqa: E402
 from stages.spacetime.psi4 import Extraction  # noqa: E402
+from stages.spacetime.vacuum_data import bssn_at  # noqa: E402
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "gw-teukolsky.toml"
 I20 = modes_list(4).index((2, 0))
@@ -59,12 +59,7 @@ def extraction(a, w, r=6.0, points=(32, 64, 128)):
     errors, leakage, dxs = [], [], []
     for n in points:
         lay = MeshLayout(levels=1, points=n, outer=8.0, symmetry="octant")
-        x, y, z = np.broadcast_arrays(*lay.coordinates(0))
-        gam, kij = teukolsky.adm(t, x, y, z, a, w)
-        adm = np.zeros((10, *lay.shape))
-        adm[0], adm[4:] = 1.0, gam
-        u = lay.empty(bv.NVAR)
-        bv.adm_to_bssn(adm, kij, lay.dx(0), 4, out=u[0])
+        u = bssn_at("teukolsky", {"amplitude": a, "width": w}, lay, 4, t)
         modes = Extraction(lay, [r])(u)[0]
         errors.append(float(abs(modes[I20] - ref) / abs(ref)))
         leakage.append(float(np.abs(np.delete(modes, I20)).max() / abs(ref)))

@@ -74,12 +74,18 @@ def exact_adm(kind, p, layout, level, t):
     return adm, kij
 
 
-def initial_bssn(kind, p, layout, fd_order):
-    """(levels, NVAR, nx, ny, nz) BSSN data on every point of every level."""
+def bssn_at(kind, p, layout, fd_order, t):
+    """(levels, NVAR, nx, ny, nz) BSSN variables of exact_adm at time t on every level."""
     u = layout.empty(bv.NVAR)
     for level in range(layout.levels):
-        adm, kij = exact_adm(kind, p, layout, level, 0.0)
+        adm, kij = exact_adm(kind, p, layout, level, t)
         bv.adm_to_bssn(adm, kij, layout.dx(level), fd_order, out=u[level])
+    return u
+
+
+def initial_bssn(kind, p, layout, fd_order):
+    """(levels, NVAR, nx, ny, nz) BSSN data on every point of every level."""
+    u = bssn_at(kind, p, layout, fd_order, 0.0)
     if kind == "noise":
         rng = np.random.default_rng(p["seed"])
         u += p["amplitude"] * rng.uniform(-1.0, 1.0, size=u.shape)

@@ -7,23 +7,16 @@ import pytest
 from stages.errors import UserInputError
 from stages.physics.harmonics import decompose, modes_list, sphere_grid
 from stages.spacetime import bssn_rhs, teukolsky
-from stages.spacetime import bssn_vars as bv
 from stages.spacetime.mesh import MeshLayout
 from stages.spacetime.psi4 import Extraction
-from stages.spacetime.vacuum_data import initial_bssn
+from stages.spacetime.vacuum_data import bssn_at, initial_bssn
 
 A, WIDTH = 1e-5, 1.0
 I20 = modes_list(4).index((2, 0))
 
 
 def teukolsky_state(layout, t, amplitude=A):
-    x, y, z = np.broadcast_arrays(*layout.coordinates(0))
-    gam, kij = teukolsky.adm(t, x, y, z, amplitude, WIDTH)
-    adm = np.zeros((10, *layout.shape))
-    adm[0], adm[4:] = 1.0, gam
-    u = layout.empty(bv.NVAR)
-    bv.adm_to_bssn(adm, kij, layout.dx(0), 4, out=u[0])
-    return u
+    return bssn_at("teukolsky", {"amplitude": amplitude, "width": WIDTH}, layout, 4, t)
 
 
 def reference_modes(t, r, n_theta=16, n_phi=32):
