@@ -136,7 +136,10 @@ class BSSNEvolution:
         self.fill_ghosts(u)
 
     def rhs(self, u, out, sources=None):
-        """d_t u on every level into out (interior points; level 0's outer ghosts too)."""
+        """d_t u on every level into out, ghosts included: level 0's outer ghosts by the
+        radiative condition, the others filled as the state's are (mirror images, prolongation
+        of the coarser level's rate), so that the rate is a grid function like u and can be
+        interpolated to the particles near a symmetry plane or a level's edge."""
         p = self.params
         for level in range(self.layout.levels):
             bssn_rhs.rhs(u[level], self.layout.dx(level), p.fd_order, p.eta, p.eps_ko,
@@ -147,6 +150,7 @@ class BSSNEvolution:
                          workspace=self.workspace)
         if p.boundary == "radiative":
             radiative_rhs(u[0], out[0], self.layout, self.speed)
+        self.fill_ghosts(out)
         return out
 
     def _buffers(self, u):

@@ -51,3 +51,35 @@ def test_a_static_star_seen_through_its_bssn_state():
         rates.append(np.sqrt(np.mean(k[inner][[bv.K, bv.AT, bv.AT + 3]] ** 2)))
     # L2 order ~1.5 (the density's kink at the surface), as for the Hamiltonian constraint
     assert rates[1] < rates[0] / 2.4 and rates[0] < 1e-4, rates
+
+
+def test_the_rate_at_the_particles_is_the_time_derivative_of_their_metric():
+    """On an octant mesh of two levels the particles near the mirror planes and near the fine
+    level's edge read ghost points: the interpolated d_t g must still be the derivative of the
+    metric they are given, d/de g(u + e k) at e = 0, with the state's ghosts filled as a step
+    fills them (a rate with empty ghosts is off by up to 75 % of its largest value there)."""
+    star = solve_tov(make_eos("polytrope", K=100, gamma=2), 1.28e-3)
+    lay = MeshLayout(levels=2, points=24, outer=20.0, symmetry="octant")
+    system = BSSNEvolution(lay, BSSNParams())
+    u = tov_bssn(star, lay)
+    x, y, z = lay.coordinates(1)
+    u[:, bv.K] += 1e-3 * np.exp(-((x - 2.0) ** 2 + y * y + (z - 1.0) ** 2) / 8.0)  # k != 0
+    u[:, bv.BETA] += 1e-3 * x * np.exp(-(x * x + y * y + z * z) / 20.0)
+    system.finish_substep(u)
+    k = system.rhs(u, np.zeros_like(u))
+    rng = np.random.default_rng(3)
+    pts = np.concatenate([rng.uniform(0.0, 1.5, (100, 3)) * [1, 6, 6],  # near x = 0
+                          rng.uniform(-1.0, 1.0, (100, 3)) * 0.6 + 9.0])  # near the fine edge
+    space = EvolvingSpacetime(lay, u)
+    space.update(u, k)
+    dtg = space.rate_at(pts)
+
+    def metric(e):
+        v = u + e * k
+        system.fill_ghosts(v)
+        return EvolvingSpacetime(lay, v).at_particles(pts)[0]
+
+    eps = 1e-4
+    numeric = (metric(eps) - metric(-eps)) / (2 * eps)
+    assert np.abs(dtg).max() > 1e-5  # the test sees a real rate
+    assert np.abs(dtg - numeric).max() < 1e-6 * np.abs(numeric).max(), np.abs(dtg - numeric).max()
