@@ -232,7 +232,7 @@ bssn-puncture:
 bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn bench-coupled
 
 bench-coupled:
-	python bench/bench_coupled.py --out results/bench_coupled.json --n 4000 16000
+	python bench/bench_coupled.py --out results/bench_coupled.json --n 4000 16000 --points 24 40
 	python bench/update_readme.py ../README.md results
 
 bench-bssn:

@@ -2,8 +2,9 @@
 SSP-RK3 step split into SPH (neighbours, density, gradients, forces), quintic Hermite (metric
 and its time derivative at the particles), con2prim, gravity sources, LRE-MOOD (T_munu to
 every level), the BSSN right-hand side, and the rest (BSSN combination, ghosts, constraints),
-for the K = 100, Gamma = 2 star at two particle numbers. Medians over 3 steps after
-compilation."""
+for the K = 100, Gamma = 2 star at two sizes: particle number and mesh points per level refined
+together (4000 on 24, 16000 on 40: the particle spacing and dx both shrink by about 0.6).
+Medians over 3 steps after compilation."""
 
 import argparse
 import statistics
@@ -28,14 +29,15 @@ GROUPS = {"sph": ("neighbours", "density", "gradients", "forces"), "hermite": ("
           "bssn_rhs": ("bssn",)}
 
 
-def one(n, neighbours, tmp, overrides):
+def one(n, points, neighbours, tmp, overrides):
     star = tov.solve_tov(make_eos("polytrope", K=100, gamma=2), 1.28e-3)
     particles, _, _ = apm.build_particles(star, n, apm.APMSettings(neighbours=neighbours))
     record = star.record()
     record["particles"] = particles
     path = Path(tmp) / f"star_{n}.h5"
     write_star(path, record)
-    scene = load_scene(SCENE, [f"hydro.neighbours={neighbours}", *overrides])
+    scene = load_scene(SCENE, [f"hydro.neighbours={neighbours}",
+                               f"grid.points_per_level={points}", *overrides])
     run = CoupledRun.from_initial(scene, path, Path(tmp) / f"run_{n}")
     run.step(1e9)  # compile
     per_step = {k: [] for k in (*PARTS, "step")}
@@ -67,12 +69,17 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", required=True)
     ap.add_argument("--n", type=int, nargs="+", default=[4000, 16000])
+    ap.add_argument("--points", type=int, nargs="+", default=[24, 40],
+                    help="mesh points per level, one per --n")
     ap.add_argument("--neighbours", type=int, default=100)
     args = ap.parse_args()
+    if len(args.points) != len(args.n):
+        ap.error("give one --points per --n")
     with tempfile.TemporaryDirectory() as tmp:
-        rows = [one(n, args.neighbours, tmp, []) for n in args.n]
+        rows = [one(n, pts, args.neighbours, tmp, []) for n, pts in zip(args.n, args.points)]
     for r in rows:
-        print(f"N = {r['n_particles']:6d}: {r['seconds_per_step']:.3f} s/step; SPH {r['sph']:.3f}, "
+        print(f"N = {r['n_particles']:6d}, {r['mesh']['points_per_level']} points: "
+              f"{r['seconds_per_step']:.3f} s/step; SPH {r['sph']:.3f}, "
               f"Hermite {r['hermite']:.3f}, con2prim {r['con2prim']:.4f}, LRE-MOOD "
               f"{r['lre_mood']:.3f}, BSSN RHS {r['bssn_rhs']:.4f}, other {r['other']:.3f}")
     write_json_atomic(args.out, {"machine": machine_info(),

@@ -213,13 +213,14 @@ def table_bns_lorene_reference(r):
 
 def table_bench_coupled(r):
     lines = [stamp(r["machine"]), "",
-             "Seconds per SSP-RK3 step (three stages), tov-dynamic scene (2 levels of 24^3, octant), "
-             f"Wendland C6 with {r['rows'][0]['neighbours']} neighbours.", "",
-             "| N | total | SPH | Hermite (metric, d_t metric) | con2prim | sources | LRE-MOOD | "
-             "BSSN RHS | other (BSSN update, ghosts, constraints) | dt |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "Seconds per SSP-RK3 step (three stages), tov-dynamic scene (2 levels, octant, "
+             f"outer boundary 20), Wendland C6 with {r['rows'][0]['neighbours']} neighbours.", "",
+             "| N | points per level | total | SPH | Hermite (metric, d_t metric) | con2prim | "
+             "sources | LRE-MOOD | BSSN RHS | other (BSSN update, ghosts, constraints) | dt |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in r["rows"]:
-        lines.append(f"| {row['n_particles']} | {row['seconds_per_step']:.3f} | {row['sph']:.3f} | "
+        lines.append(f"| {row['n_particles']} | {row['mesh']['points_per_level']} | "
+                     f"{row['seconds_per_step']:.3f} | {row['sph']:.3f} | "
                      f"{row['hermite']:.3f} | {row['con2prim']:.4f} | {row['sources']:.4f} | "
                      f"{row['lre_mood']:.3f} | {row['bssn_rhs']:.4f} | {row['other']:.3f} | "
                      f"{row['dt']:.3f} |")

@@ -10,6 +10,12 @@ stored as the 10 components TMUNU_FIELDS (T_tt, T_tx, T_ty, T_tz, T_xx, ..., T_z
 On the mesh (METHOD.md 7.2): every level's points get T_munu by the LRE with MOOD order
 selection (stages.coupling.lre_mood); on a mirrored axis the particles near the plane are
 added as mirror images with each component's parity (one sign per spatial index on the axis).
+A full particle set (an evolved star, not one octant of it) on a mirrored mesh is first folded
+into the kept part (`folded`): the metric can only hold the symmetric part of the matter, and
+without the fold the kept octant's own particles (whose mass-energy wanders by +-1.5 % between
+octants in the tov-dynamic run, as particles cross the planes) would source it, with matter
+appearing and vanishing at the planes and no current to account for it: the Hamiltonian
+constraint then grew from the star's centre (measured: 2.4e-2 there after 100 M).
 BSSN sources (METHOD.md 5.2), with n_mu = (-alpha, 0, 0, 0):
 
     rho = alpha^-2 (T_00 - 2 beta^i T_0i + beta^i beta^j T_ij),
@@ -87,14 +93,36 @@ def with_mirror_images(layout, pos, values, volume, h, reach=4.0):
     return pos, values, volume, h
 
 
-def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, images=True, sph_kernel=None):
+def folded(layout, pos, values, volume, h):
+    """A full particle set as a mirrored mesh sees it: on each mirrored axis every particle at
+    x_d < 0 moves to -x_d with each component times its parity, and since the two halves now
+    overlay each other, every particle's volume halves (the fill volume fraction stays ~1).
+    The LRE of the folded set is the symmetric average of the particles' fields. The smoothing
+    lengths stay: shrunk by 2^(1/3) per axis to keep the neighbour number, the overlaid copies
+    are too irregular for the fill (tov-dynamic star: mapped mass-energy 4.7 % low, against
+    0.85 % with h kept, for 3x the LRE time)."""
+    pos, values = pos.copy(), values.copy()
+    volume = volume.copy()
+    for d, mirrored in enumerate(layout.mirrored):
+        if not mirrored:
+            continue
+        neg = pos[:, d] < 0.0
+        pos[neg, d] *= -1.0
+        values[neg] *= PARITY[:, d]
+        volume *= 0.5
+    return pos, values, volume, h
+
+
+def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kernel=None):
     """(levels, 10, nx, ny, nz) T_munu on every point of every level (ghosts included) and the
-    summed MOOD counters of all levels. images: the particles fill only the mesh's kept part
-    (add their mirror images); False for a full particle set on a mirrored mesh. sph_kernel:
-    the particles' kernel, to let the matter end at their surface (lre_mood, "Surface")."""
+    summed MOOD counters of all levels. full_set: the particles fill the whole space, not only
+    the mesh's kept part, and are folded into it first (`folded`); then the particles near a
+    mirror plane get their images. sph_kernel: the particles' kernel, to let the matter end at
+    their surface (lre_mood, "Surface")."""
     pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
-    if images:
-        pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
+    if full_set:
+        pos, vals, vol, hh = folded(layout, pos, vals, vol, hh)
+    pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
     # every level's points in one LRE-MOOD call: one tree and one pass for the whole mesh
     points = np.concatenate([np.stack(np.broadcast_arrays(*layout.coordinates(level)),
                                       axis=-1).reshape(-1, 3) for level in range(layout.levels)])

@@ -84,7 +84,7 @@ class CoupledRun(Run):
         """(levels, NSOURCE, ...) BSSN sources from the particles of an evaluation."""
         t0 = time.perf_counter()
         T = particle_tmunu(ev.metric.g, ev.v, ev.n, ev.u, ev.p)
-        grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, images=False,
+        grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, full_set=True,
                                    sph_kernel=self.params.kernel)
         for k, c in counts.items():
             self.mapping[k] = self.mapping.get(k, 0) + c

@@ -134,7 +134,7 @@ def particle_sources(layout, data, particles, kernel="wendland_c6"):
     """(levels, NSOURCE, ...) E, S_i, S_ij of SPH particles on the mesh (METHOD.md 7, 9.3:
     SPHINCS_ID's compute_parts_constraints): T_munu per particle from its metric
     `adm_metric` (N, 10) and fluid, mapped by LRE-MOOD onto every level (the particles are a
-    full set, so no mirror images; `kernel` the particles' SPH kernel, so that the matter ends
+    full set, folded into a mirrored mesh's kept part; `kernel` the particles' SPH kernel, so that the matter ends
     at their surface), then the 3+1 sources with the mesh's lapse and shift. Also returns the
     mapping's MOOD counters."""
     from stages.coupling import tmunu
@@ -143,7 +143,7 @@ def particle_sources(layout, data, particles, kernel="wendland_c6"):
     t = tmunu.particle_tmunu(p["adm_metric"], p["velocity"], p["density"],
                              p["specific_internal_energy"], p["pressure"])
     mapped, counters = tmunu.map_to_mesh(layout, p["position"], t, p["baryon_number"] / p["N_star"],
-                                         p["smoothing_length"], images=False,
+                                         p["smoothing_length"], full_set=True,
                                          sph_kernel=kernel)
     src = np.stack([tmunu.bssn_sources(mapped[level], data[level, :10])
                     for level in range(layout.levels)])

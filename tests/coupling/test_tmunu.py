@@ -75,3 +75,63 @@ def test_mirror_ghosts_see_the_images():
     assert np.abs(inner[1]).max() > 1e-3  # T_tx is not trivially zero
     assert sum(v for k, v in counts.items() if k.startswith("order_") or k == "vacuum") == \
         counts["points"]
+
+
+def _ball(rng, m, radius):
+    pos = rng.uniform(-radius, radius, (4 * m, 3))
+    return pos[np.linalg.norm(pos, axis=1) < radius][:m]
+
+
+def _flat_fluid(pos, vel):
+    m = len(pos)
+    g = np.zeros((m, 10))
+    g[:, 0] = g[:, 4] = g[:, 7] = g[:, 9] = 1.0
+    return tm.particle_tmunu(g, vel, np.ones(m), np.full(m, 0.1), np.full(m, 0.01))
+
+
+def test_a_symmetric_full_set_folds_onto_its_octant():
+    """Particles placed with octant symmetry: the full set folded onto an octant mesh maps
+    exactly as the kept octant with its mirror images (the 8 copies coincide; parities of the
+    odd components cancel consistently), for a field with odd and even components."""
+    rng = np.random.default_rng(4)
+    octant = np.abs(_ball(rng, 700, 3.0))
+    signs = np.array([[sx, sy, sz] for sx in (1, -1) for sy in (1, -1) for sz in (1, -1)])
+    full = np.concatenate([octant * sg for sg in signs])
+    vel = full * (0.05 + 0.02 * full[:, [1, 2, 0]] ** 2)  # v^i odd in x^i, even in the others
+    lay = MeshLayout(levels=1, points=12, outer=3.0, symmetry="octant")
+    h_o, h_f = np.full(len(octant), 0.6), np.full(len(full), 0.6)
+    vol = 4.0 / 3.0 * np.pi * 27.0 / len(full)
+    kept, _ = tm.map_to_mesh(lay, octant, _flat_fluid(octant, vel[:len(octant)]),
+                             np.full(len(octant), vol), h_o, sph_kernel="wendland_c6")
+    whole, _ = tm.map_to_mesh(lay, full, _flat_fluid(full, vel), np.full(len(full), vol), h_f,
+                              full_set=True, sph_kernel="wendland_c6")
+    assert np.abs(kept[0, 1]).max() > 1e-3  # a real current
+    # inside, where both reach p = 4 (the 8 coincident copies count 8 times towards the
+    # "enough particles" rule, so at the thin edge the folded set may keep a higher order)
+    gh = lay.ghost
+    x, y, z = np.broadcast_arrays(*lay.coordinates(0))
+    inside = np.sqrt(x * x + y * y + z * z) < 2.0
+    assert np.allclose(whole[0][:, inside], kept[0][:, inside], rtol=1e-9, atol=1e-13)
+
+
+def test_a_uniformly_moving_star_gives_the_mirrored_mesh_no_current():
+    """A ball moving as a whole along x is not mirror symmetric; its symmetric part, all a
+    mirrored metric can hold, is at rest: folded, T_tx averages to ~0 over the octant (measured
+    -2 % of the current; point values scatter by 18 %, a fit to two interleaved halves of
+    opposite sign), while the energy density stays that of the fluid. Unfolded (the kept
+    octant's particles only) the mesh would see the full current."""
+    rng = np.random.default_rng(5)
+    pos = _ball(rng, 6000, 3.0)
+    vel = np.zeros_like(pos)
+    vel[:, 0] = 0.1
+    T = _flat_fluid(pos, vel)
+    lay = MeshLayout(levels=1, points=12, outer=3.0, symmetry="octant")
+    vol = np.full(len(pos), 4.0 / 3.0 * np.pi * 27.0 / len(pos))
+    grid, _ = tm.map_to_mesh(lay, pos, T, vol, np.full(len(pos), 0.5), full_set=True)
+    gh = lay.ghost
+    x, y, z = np.broadcast_arrays(*lay.coordinates(0))
+    inside = (np.sqrt(x * x + y * y + z * z) < 2.0)[gh:-gh, gh:-gh, gh:-gh]
+    t_tt = grid[0, 0, gh:-gh, gh:-gh, gh:-gh][inside]
+    t_tx = grid[0, 1, gh:-gh, gh:-gh, gh:-gh][inside]
+    assert np.allclose(t_tt, T[0, 0], rtol=1e-10)  # every particle has the same T_tt
+    assert abs(np.mean(t_tx)) < 0.05 * abs(T[0, 1])
