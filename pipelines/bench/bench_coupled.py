@@ -76,7 +76,8 @@ def main():
     if len(args.points) != len(args.n):
         ap.error("give one --points per --n")
     with tempfile.TemporaryDirectory() as tmp:
-        rows = [one(n, pts, args.neighbours, tmp, []) for n, pts in zip(args.n, args.points)]
+        rows = [one(n, pts, args.neighbours, tmp, []) for n, pts in
+                zip(args.n, args.points, strict=True)]
     for r in rows:
         print(f"N = {r['n_particles']:6d}, {r['mesh']['points_per_level']} points: "
               f"{r['seconds_per_step']:.3f} s/step; SPH {r['sph']:.3f}, "

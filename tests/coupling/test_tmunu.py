@@ -108,7 +108,6 @@ def test_a_symmetric_full_set_folds_onto_its_octant():
     assert np.abs(kept[0, 1]).max() > 1e-3  # a real current
     # inside, where both reach p = 4 (the 8 coincident copies count 8 times towards the
     # "enough particles" rule, so at the thin edge the folded set may keep a higher order)
-    gh = lay.ghost
     x, y, z = np.broadcast_arrays(*lay.coordinates(0))
     inside = np.sqrt(x * x + y * y + z * z) < 2.0
     assert np.allclose(whole[0][:, inside], kept[0][:, inside], rtol=1e-9, atol=1e-13)
