@@ -197,6 +197,7 @@ tov-dynamic:
 	python scripts/modes_summary.py results/tov-dynamic.json \
 	  "K = 100, Gamma = 2, rho_c = 1.28e-3 TOV star, particles and BSSN metric coupled" \
 	  $(foreach n,$(DYN_N),$(n):$(OUT)/tov-dynamic/modes_$(n).json:$(OUT)/tov-dynamic/wall_$(n).txt:$(OUT)/tov-dynamic/health_$(n).json)
+	python bench/update_readme.py ../README.md results
 
 UNSTABLE_T ?= 1 ms
 tov-unstable:

@@ -2,6 +2,7 @@
 
 Each table sits between '<!-- BEGIN name -->' and '<!-- END name -->' markers."""
 
+import functools
 import json
 import re
 import sys
@@ -77,9 +78,9 @@ def table_bench_sph(r, r1=None):
     return "\n".join(lines)
 
 
-def table_tov_cowling(r):
+def table_star_modes(r, reference):
     lines = [stamp(r["machine"]), "", f"{r['problem']}; frequencies from the central density by "
-             "FFT and a damped-sinusoid fit, errors against the linear Cowling values "
+             f"FFT and a damped-sinusoid fit, errors against the linear {reference} values "
              f"(F {r['rows'][0]['F_ref_kHz']:.4f}, H1 {r['rows'][0]['H1_ref_kHz']:.4f} kHz).", "",
              "| N | F [kHz] | error F | H1 [kHz] | error H1 | run [ms] | steps | wall [s] | max drho_c/rho_c | energy drift |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -228,7 +229,9 @@ def table_bench_coupled(r):
 
 
 TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube": table_shocktube,
-          "bench_sph": table_bench_sph, "tov-cowling": table_tov_cowling,
+          "bench_sph": table_bench_sph,
+          "tov-cowling": functools.partial(table_star_modes, reference="Cowling"),
+          "tov-dynamic": functools.partial(table_star_modes, reference="full-GR"),
           "bench_cowling": table_bench_cowling, "bssn-gauge-wave": table_bssn_wave,
           "bssn-linear-wave": table_bssn_wave, "bssn-robust": table_bssn_robust,
           "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn,

@@ -141,11 +141,12 @@ class SRHydro:
         failed = int(np.count_nonzero(status == c2p.FAILED))
         cs = np.sqrt(np.maximum(self.eos.sound_speed_sq(n, u), 0.0)) if failed == 0 else np.zeros(n_real)
         t3 = time.perf_counter()
+        mtime = getattr(metric, "timing", {})  # the metric at the particles, timed apart
         return Evaluation(
             dx=None, dS=None, de=None, vsig=None, h=h[:n_real].copy(), N=N, n=n, u=u, p=p, v=v,
             gamma=gam, cs=cs, floored=int(np.count_nonzero(status == c2p.FLOORED)), failed=failed,
-            timing={"neighbours": t1 - t0, "density": t2 - t1, "con2prim": t3 - t2,
-                    "pairs": int(off[n_real]), **getattr(metric, "timing", {})},
+            timing={"neighbours": t1 - t0, "density": t2 - t1, "pairs": int(off[n_real]),
+                    **mtime, "con2prim": t3 - t2 - mtime.get("metric", 0.0)},
             ctx=(ext, src, h, off, idx, nu), metric=metric)
 
     def _recover(self, x, N, state):
