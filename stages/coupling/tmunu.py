@@ -98,9 +98,9 @@ def folded(layout, pos, values, volume, h):
     x_d < 0 moves to -x_d with each component times its parity, and since the two halves now
     overlay each other, every particle's volume halves (the fill volume fraction stays ~1).
     The LRE of the folded set is the symmetric average of the particles' fields. The smoothing
-    lengths stay: shrunk by 2^(1/3) per axis to keep the neighbour number, the overlaid copies
-    are too irregular for the fill (tov-dynamic star: mapped mass-energy 4.7 % low, against
-    0.85 % with h kept, for 3x the LRE time)."""
+    lengths stay, at 3x the LRE time (8x the particles per fit): shrunk by 2^(1/3) per axis to
+    keep the neighbour number, the overlaid copies are too irregular for the fill (tov-dynamic
+    star: mapped mass-energy 4.7 % low, against 0.85 % with h kept)."""
     pos, values = pos.copy(), values.copy()
     volume = volume.copy()
     for d, mirrored in enumerate(layout.mirrored):
