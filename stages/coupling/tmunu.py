@@ -32,6 +32,7 @@ from stages.coupling import lre_mood
 from stages.physics import metric as mt
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.mesh import tensor_parity
+from stages.spacetime.refinement import fill_fine_ghosts, fill_mirror_ghosts
 
 TMUNU_FIELDS = ("T_tt", "T_tx", "T_ty", "T_tz", "T_xx", "T_xy", "T_xz", "T_yy", "T_yz", "T_zz")
 PARITY = tensor_parity(TMUNU_FIELDS)  # 't' is no axis letter: only spatial indices flip
@@ -114,21 +115,35 @@ def folded(layout, pos, values, volume, h):
 
 
 def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kernel=None):
-    """(levels, 10, nx, ny, nz) T_munu on every point of every level (ghosts included) and the
-    summed MOOD counters of all levels. full_set: the particles fill the whole space, not only
-    the mesh's kept part, and are folded into it first (`folded`); then the particles near a
-    mirror plane get their images. sph_kernel: the particles' kernel, to let the matter end at
-    their surface (lre_mood, "Surface")."""
+    """(levels, 10, nx, ny, nz) T_munu on every level and the summed MOOD counters.
+
+    The LRE-MOOD fit runs at the interior points only: the BSSN right-hand side and the
+    constraints use the sources there, and a level's ghosts are filled as the metric's are
+    (the coarser level's values prolonged, then mirror images with each component's parity;
+    level 0's outer ghosts, in vacuum by the mesh's fit check, stay 0). On the tov-dynamic mesh
+    the ghosts were 60 % of the points with matter. full_set: the particles fill the whole
+    space, not only the mesh's kept part, and are folded into it first (`folded`). The
+    particles near a mirror plane get their images, which the points next to the plane reach. sph_kernel: the particles' kernel, to let the matter end at their surface
+    (lre_mood, "Surface")."""
     pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
     if full_set:
         pos, vals, vol, hh = folded(layout, pos, vals, vol, hh)
     pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
-    # every level's points in one LRE-MOOD call: one tree and one pass for the whole mesh
+    inner = tuple(layout.interior(d) for d in range(3))
+    # every level's interior points in one LRE-MOOD call: one tree and one pass for the mesh
     points = np.concatenate([np.stack(np.broadcast_arrays(*layout.coordinates(level)),
-                                      axis=-1).reshape(-1, 3) for level in range(layout.levels)])
+                                      axis=-1)[inner].reshape(-1, 3)
+                             for level in range(layout.levels)])
     est, _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points, p_max=p_max, positive=(0,),
                                            fill_kernel=sph_kernel)
-    out = np.ascontiguousarray(est.T.reshape(10, layout.levels, *layout.shape).swapaxes(0, 1))
+    out = layout.empty(10)
+    n_inner = [s.stop - s.start for s in inner]
+    out[(slice(None), slice(None), *inner)] = \
+        est.T.reshape(10, layout.levels, *n_inner).swapaxes(0, 1)
+    for level in range(layout.levels):
+        if level > 0:
+            fill_fine_ghosts(out, layout, level)
+        fill_mirror_ghosts(out[level], layout, PARITY)
     return out, totals
 
 

@@ -4,8 +4,12 @@ import numpy as np
 import pytest
 
 from stages.coupling import tmunu as tm
+from stages.initial_data.tov import solve_tov
+from stages.physics.eos import make_eos
 from stages.spacetime import bssn_vars as bv
+from stages.spacetime.bssn_evolution import BSSNEvolution, BSSNParams
 from stages.spacetime.mesh import MeshLayout
+from stages.spacetime.tov_metric import tov_adm_fields, tov_bssn, tov_tmunu
 from tests.physics.test_metric import four_metric, random_metric
 
 IJ = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
@@ -134,3 +138,25 @@ def test_a_uniformly_moving_star_gives_the_mirrored_mesh_no_current():
     t_tx = grid[0, 1, gh:-gh, gh:-gh, gh:-gh][inside]
     assert np.allclose(t_tt, T[0, 0], rtol=1e-10)  # every particle has the same T_tt
     assert abs(np.mean(t_tx)) < 0.05 * abs(T[0, 1])
+
+
+def test_the_metric_rate_does_not_read_the_sources_at_ghost_points():
+    """map_to_mesh fits only the interior points: that is exact only because the BSSN rate
+    takes the sources at the interior points (its ghosts are filled from the rate itself). On
+    a two-level octant mesh with a star, sources changed at every ghost point leave the rate
+    unchanged to the last bit, while a change at one interior point does not."""
+    star = solve_tov(make_eos("polytrope", K=100, gamma=2), 1.28e-3)
+    lay = MeshLayout(levels=2, points=16, outer=16.0, symmetry="octant")
+    system = BSSNEvolution(lay, BSSNParams())
+    u = tov_bssn(star, lay)
+    system.finish_substep(u)
+    src = np.stack([tm.bssn_sources(T, adm) for T, adm in
+                    zip(tov_tmunu(star, lay), tov_adm_fields(star, lay), strict=True)])
+    k = system.rhs(u, np.zeros_like(u), src)
+    changed = src + np.random.default_rng(6).normal(size=src.shape)
+    inner = (slice(None), slice(None), *(lay.interior(d) for d in range(3)))
+    changed[inner] = src[inner]
+    assert np.array_equal(system.rhs(u, np.zeros_like(u), changed), k)
+    g = lay.ghost
+    changed[1, bv.RHO, g + 2, g + 2, g + 2] += 1e-3
+    assert not np.array_equal(system.rhs(u, np.zeros_like(u), changed), k)
