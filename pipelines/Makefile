@@ -175,34 +175,38 @@ bssn-robust:
 	python scripts/bssn_summary.py robust results/bssn-robust.json $(foreach r,rho1 rho2 rho1_no_dissipation awa_harmonic_no_dissipation,$(OUT)/bssn-robust/$(r).json)
 
 # The star in its own evolving spacetime (particles and BSSN coupled both ways, METHOD.md 4):
-# DYN_T of star time at DYN_N particles, its F and H1 against the full-GR radial modes, the
-# central density's drift, conservation and the constraints; then the unstable star of the
-# migration test (rho_c = 7.993e-3) without perturbation, which must stop cleanly or settle.
-DYN_N ?= 4000
+# DYN_T of star time at each of DYN_RES (particles:points per level, the particle spacing and
+# dx shrinking together), F and H1 against the full-GR radial modes, the central density's
+# drift, conservation, the constraints and their convergence between the resolutions, and the
+# error against wall time; then the unstable star of the migration test (rho_c = 7.993e-3)
+# without perturbation, which must stop cleanly or settle.
+DYN_RES ?= 2000:16 4000:24
 DYN_T ?= 10 ms
 DYN_TMIN ?= 0.3 ms
+DYN_N = $(foreach r,$(DYN_RES),$(firstword $(subst :, ,$(r))))
 tov-dynamic:
 	@mkdir -p $(OUT)/tov-dynamic
-	for n in $(DYN_N); do \
+	for r in $(DYN_RES); do n=$${r%:*}; p=$${r#*:}; \
 	  sphincs-id tov $(STAR) --particles $$n --neighbours 100 -o $(OUT)/tov-dynamic/star_$$n.h5 && \
 	  /usr/bin/env time -f %e -o $(OUT)/tov-dynamic/wall_$$n.txt \
 	    sphincs-evolve scenes/tov-dynamic.toml --initial $(OUT)/tov-dynamic/star_$$n.h5 \
-	      --out $(OUT)/tov-dynamic/run_$$n --force scene.t_end="$(DYN_T)" && \
+	      --out $(OUT)/tov-dynamic/run_$$n --force scene.t_end="$(DYN_T)" grid.points_per_level=$$p && \
 	  sphincs-analyze modes $(OUT)/tov-dynamic/run_$$n --json --t-min "$(DYN_TMIN)" \
 	    --plot $(OUT)/tov-dynamic/spectrum_$$n.png > $(OUT)/tov-dynamic/modes_$$n.json && \
-	  sphincs-analyze run $(OUT)/tov-dynamic/run_$$n --json > $(OUT)/tov-dynamic/health_$$n.json && \
-	  sphincs-analyze constraints $(OUT)/tov-dynamic/run_$$n --json \
-	    --plot $(OUT)/tov-dynamic/constraints_$$n.png > $(OUT)/tov-dynamic/constraints_$$n.json || exit 1; \
+	  sphincs-analyze run $(OUT)/tov-dynamic/run_$$n --json > $(OUT)/tov-dynamic/health_$$n.json || exit 1; \
 	done
+	sphincs-analyze constraints $(foreach n,$(DYN_N),$(OUT)/tov-dynamic/run_$(n)) --json \
+	  --plot $(OUT)/tov-dynamic/constraints.png > $(OUT)/tov-dynamic/constraints.json
 	python scripts/modes_summary.py results/tov-dynamic.json \
 	  "K = 100, Gamma = 2, rho_c = 1.28e-3 TOV star, particles and BSSN metric coupled" \
+	  --constraints $(OUT)/tov-dynamic/constraints.json \
 	  $(foreach n,$(DYN_N),$(n):$(OUT)/tov-dynamic/modes_$(n).json:$(OUT)/tov-dynamic/wall_$(n).txt:$(OUT)/tov-dynamic/health_$(n).json)
 	python bench/update_readme.py ../README.md results
 
 UNSTABLE_T ?= 1 ms
 tov-unstable:
 	@mkdir -p $(OUT)/tov-unstable
-	sphincs-id tov --eos polytrope --K 100 --gamma 2 --rho-c 7.993e-3 --particles $(firstword $(DYN_N)) --neighbours 100 -o $(OUT)/tov-unstable/star.h5
+	sphincs-id tov --eos polytrope --K 100 --gamma 2 --rho-c 7.993e-3 --particles 4000 --neighbours 100 -o $(OUT)/tov-unstable/star.h5
 	-sphincs-evolve scenes/tov-dynamic.toml --initial $(OUT)/tov-unstable/star.h5 --out $(OUT)/tov-unstable/run --force \
 	  scene.t_end="$(UNSTABLE_T)" grid.outer_boundary=12.0 output.snapshot_every="0.1 ms" output.checkpoint_every="0.1 ms"
 	sphincs-analyze run $(OUT)/tov-unstable/run --json > $(OUT)/tov-unstable/health.json
@@ -233,7 +237,7 @@ bssn-puncture:
 bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn bench-coupled
 
 bench-coupled:
-	python bench/bench_coupled.py --out results/bench_coupled.json --n 4000 16000 --points 24 40
+	python bench/bench_coupled.py --out results/bench_coupled.json --n 2000 4000 16000 --points 16 24 40
 	python bench/update_readme.py ../README.md results
 
 bench-bssn:

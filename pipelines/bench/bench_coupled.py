@@ -2,8 +2,9 @@
 SSP-RK3 step split into SPH (neighbours, density, gradients, forces), quintic Hermite (metric
 and its time derivative at the particles), con2prim, gravity sources, LRE-MOOD (T_munu to
 every level), the BSSN right-hand side, and the rest (BSSN combination, ghosts, constraints),
-for the K = 100, Gamma = 2 star at two sizes: particle number and mesh points per level refined
-together (4000 on 24, 16000 on 40: the particle spacing and dx both shrink by about 0.6).
+for the K = 100, Gamma = 2 star at three sizes: particle number and mesh points per level refined
+together (2000 on 16, 4000 on 24, 16000 on 40: the sizes of the tov-dynamic work-precision
+table and one finer, whose particle spacing and dx both shrink by about 0.6).
 Medians over 3 steps after compilation."""
 
 import argparse
@@ -68,8 +69,8 @@ def one(n, points, neighbours, tmp, overrides):
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--n", type=int, nargs="+", default=[4000, 16000])
-    ap.add_argument("--points", type=int, nargs="+", default=[24, 40],
+    ap.add_argument("--n", type=int, nargs="+", default=[2000, 4000, 16000])
+    ap.add_argument("--points", type=int, nargs="+", default=[16, 24, 40],
                     help="mesh points per level, one per --n")
     ap.add_argument("--neighbours", type=int, default=100)
     args = ap.parse_args()

@@ -79,18 +79,32 @@ def table_bench_sph(r, r1=None):
 
 
 def table_star_modes(r, reference):
+    metric = "dx_finest" in r["rows"][0]  # a run with an evolved metric: its constraints too
     lines = [stamp(r["machine"]), "", f"{r['problem']}; frequencies from the central density by "
              f"FFT and a damped-sinusoid fit, errors against the linear {reference} values "
-             f"(F {r['rows'][0]['F_ref_kHz']:.4f}, H1 {r['rows'][0]['H1_ref_kHz']:.4f} kHz).", "",
-             "| N | F [kHz] | error F | H1 [kHz] | error H1 | run [ms] | steps | wall [s] | max drho_c/rho_c | energy drift |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             f"(F {r['rows'][0]['F_ref_kHz']:.4f}, H1 {r['rows'][0]['H1_ref_kHz']:.4f} kHz).", ""]
+    head = ("| N | F [kHz] | error F | H1 [kHz] | error H1 | run [ms] | steps | wall [s] | "
+            "max drho_c/rho_c | energy drift |")
+    if metric:
+        head += " rho_c: mean change, trend | dx | H_L2 at t = 0, max, end | min lapse |"
+    lines += [head, "|---" * head.count(" | ") + "|---|"]
     for row in r["rows"]:
         h1 = row["H1_kHz"]
         h1_text = f"{h1:.4f} | {100 * row['H1_error']:+.2f} %" if h1 is not None else "- | -"
-        lines.append(f"| {row['n_particles']} | {row['F_kHz']:.4f} | {100 * row['F_error']:+.2f} % | "
-                     f"{h1_text} | {row['duration_ms']:.2f} | {row['steps']} | "
-                     f"{row['wall_seconds']:.0f} | {row['max_central_density_change']:.3f} | "
-                     f"{row['energy_drift']:.1e} |")
+        line = (f"| {row['n_particles']} | {row['F_kHz']:.4f} | {100 * row['F_error']:+.2f} % | "
+                f"{h1_text} | {row['duration_ms']:.2f} | {row['steps']} | "
+                f"{row['wall_seconds']:.0f} | {row['max_central_density_change']:.3f} | "
+                f"{row['energy_drift']:.1e} |")
+        if metric:
+            line += (f" {100 * row['mean_central_density_change']:+.2f} %, "
+                     f"{100 * row['central_density_trend']:+.2f} % | {row['dx_finest']:.3f} | {row['H_L2_initial']:.2e}, {row['H_L2_max']:.2e}, "
+                     f"{row['H_L2_final']:.2e} | {row['min_lapse_min']:.4f} |")
+        lines.append(line)
+    if r.get("convergence"):
+        lines += ["", "Convergence order between consecutive resolutions (median over the run's "
+                  "diagnostic times): " + "; ".join(
+                      f"{q} " + ", ".join(f"{p:.2f}" for p in orders)
+                      for q, orders in r["convergence"].items()) + "."]
     return "\n".join(lines)
 
 

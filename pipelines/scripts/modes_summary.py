@@ -1,8 +1,11 @@
 """Collect the mode analyses of a star pipeline (tov-cowling, tov-dynamic) at several
 resolutions: F and H1 errors against wall time. Writes RESULT (results/<pipeline>.json), prints
-a table and, last, one JSON object of the highest resolution's frequencies.
+a table and, last, one JSON object of the highest resolution's frequencies. With
+--constraints (the JSON of `sphincs-analyze constraints RUN...` over the same runs, in the same
+order), each row also gets the finest dx and the Hamiltonian constraint's history, and the
+result the constraints' convergence orders between the resolutions.
 
-    python scripts/modes_summary.py RESULT PROBLEM N:MODES_JSON:WALL:HEALTH_JSON...
+    python scripts/modes_summary.py RESULT PROBLEM [--constraints JSON] N:MODES_JSON:WALL:HEALTH_JSON...
 """
 
 import json
@@ -14,6 +17,12 @@ from machine import machine_info, write_json_atomic  # noqa: E402
 
 
 def main(out_json, problem, *runs):
+    constraints = None
+    if runs and runs[0] == "--constraints":
+        constraints = json.loads(Path(runs[1]).read_text())
+        runs = runs[2:]
+        if len(constraints["runs"]) != len(runs):
+            raise SystemExit("--constraints must cover the same runs as the mode analyses")
     rows = []
     for spec in runs:
         n, modes, wall, diag = spec.split(":")
@@ -25,6 +34,12 @@ def main(out_json, problem, *runs):
                      "F_error": rep.get("F_error"), "H1_error": rep.get("H1_error"),
                      "duration_ms": rep["duration_ms"], **d})
     result = {"machine": machine_info(), "problem": problem, "rows": rows}
+    if constraints is not None:
+        for row, c in zip(rows, constraints["runs"], strict=True):
+            row |= {k: c[k] for k in ("dx_finest", "H_L2_initial", "H_L2_final", "H_L2_max",
+                                      "G_L2_final", "min_lapse_min", "min_lapse_final")}
+        result["convergence"] = {q: [p["order"] for p in c["pairs"]]
+                                 for q, c in constraints.get("convergence", {}).items()}
     write_json_atomic(out_json, result)
     print(f"{'N':>7} {'F [kHz]':>8} {'err F':>8} {'H1 [kHz]':>9} {'err H1':>8} {'wall [s]':>9} "
           f"{'steps':>6} {'max |drho_c|':>12} {'dE/E':>9}")

@@ -55,11 +55,14 @@ def run_report(run_dir):
     H = ds["H_L2"].values
     t_end = float(scene["scene"]["t_end"])
     half = int(np.searchsorted(t, 0.5 * t[-1]))
+    # a particle run's row holds the state at the start of its step of length dt; a vacuum
+    # run closes the series with the final state's row (dt = 0)
+    t_reached = t[-1] + (float(ds["dt"].values[-1]) if "dt" in ds else 0.0)
     values = np.concatenate([ds[k].values for k in ds.data_vars])
     rep = {"run": str(run_dir), "scene": scene["scene"]["name"],
            "data": scene.get("vacuum", {}).get("data"), "dx_finest": finest_dx(scene),
            "t_final": float(t[-1]), "t_end": t_end, "steps": int(ds["step"].values[-1]),
-           "reached_end": bool(t[-1] >= t_end * (1 - 1e-9)),
+           "reached_end": bool(t_reached >= t_end * (1 - 1e-9)),
            "finite": bool(np.all(np.isfinite(values))),
            "H_L2_initial": float(H[0]), "H_L2_final": float(H[-1]), "H_L2_max": float(H.max()),
            "hamiltonian_growth": float(H[-1] / H[0]) if H[0] > 0 else math.inf,

@@ -1,7 +1,9 @@
 """How well a run kept what the physics conserves and bounds, from its diagnostics time series.
 
 Drifts are maxima over the run of |q(t)/q(0) - 1|; counters are totals. Quantities a scene did
-not record are left out.
+not record are left out. An oscillating star's central density also gets its secular part: the
+mean of rho_c(t)/rho_c(0) - 1 over the run and the change over the run of a straight line
+fitted to it (an oscillation over many periods barely tilts the line; a drift does).
 """
 
 import numpy as np
@@ -31,6 +33,10 @@ def run_health(ds):
         rc = ds["central_density"].values
         out["max_central_density_change"] = _drift(rc)
         out["final_central_density_change"] = float(rc[-1] / rc[0] - 1.0)
+        out["mean_central_density_change"] = float(np.mean(rc / rc[0] - 1.0))
+        if len(t) > 2 and t[-1] > t[0]:
+            slope = np.polyfit(t - t[0], rc / rc[0], 1)[0]
+            out["central_density_trend"] = float(slope * (t[-1] - t[0]))
     if "max_radius" in ds:
         r = ds["max_radius"].values
         out["max_radius_growth"] = float(r.max() / r[0] - 1.0)

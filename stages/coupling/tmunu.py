@@ -7,9 +7,10 @@ Theta = U^0 (stages.physics.metric.theta_of_velocity),
     T_munu = n E U_mu U_nu + P g_munu,   E = 1 + u + P / n  (specific enthalpy),
 
 stored as the 10 components TMUNU_FIELDS (T_tt, T_tx, T_ty, T_tz, T_xx, ..., T_zz).
-On the mesh (METHOD.md 7.2): every level's points get T_munu by the LRE with MOOD order
-selection (stages.coupling.lre_mood); on a mirrored axis the particles near the plane are
-added as mirror images with each component's parity (one sign per spatial index on the axis).
+On the mesh (METHOD.md 7.2): every level's interior points get T_munu by the LRE with MOOD
+order selection (stages.coupling.lre_mood), its ghosts are filled as the metric's; on a
+mirrored axis the particles near the plane are added as mirror images with each component's
+parity (one sign per spatial index on the axis).
 A full particle set (an evolved star, not one octant of it) on a mirrored mesh is first folded
 into the kept part (`folded`): the metric can only hold the symmetric part of the matter, and
 without the fold the kept octant's own particles (whose mass-energy wanders by +-1.5 % between
