@@ -97,7 +97,8 @@ def table_star_modes(r, reference):
                 f"{row['energy_drift']:.1e} |")
         if metric:
             line += (f" {100 * row['mean_central_density_change']:+.2f} %, "
-                     f"{100 * row['central_density_trend']:+.2f} % | {row['dx_finest']:.3f} | {row['H_L2_initial']:.2e}, {row['H_L2_max']:.2e}, "
+                     f"{100 * row['central_density_trend']:+.2f} % | {row['dx_finest']:.3f} | "
+                     f"{row['H_L2_initial']:.2e}, {row['H_L2_max']:.2e}, "
                      f"{row['H_L2_final']:.2e} | {row['min_lapse_min']:.4f} |")
         lines.append(line)
     if r.get("convergence"):

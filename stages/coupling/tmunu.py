@@ -124,8 +124,9 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     level 0's outer ghosts, in vacuum by the mesh's fit check, stay 0). On the tov-dynamic mesh
     the ghosts were 60 % of the points with matter. full_set: the particles fill the whole
     space, not only the mesh's kept part, and are folded into it first (`folded`). The
-    particles near a mirror plane get their images, which the points next to the plane reach. sph_kernel: the particles' kernel, to let the matter end at their surface
-    (lre_mood, "Surface")."""
+    particles near a mirror plane get their images, which the points next to the plane reach.
+    sph_kernel: the particles' kernel, to let the matter end at their surface (lre_mood,
+    "Surface")."""
     pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
     if full_set:
         pos, vals, vol, hh = folded(layout, pos, vals, vol, hh)
