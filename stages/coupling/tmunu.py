@@ -25,6 +25,8 @@ BSSN sources (METHOD.md 5.2), with n_mu = (-alpha, 0, 0, 0):
 in the order of stages.spacetime.bssn_vars.SOURCE_FIELDS.
 """
 
+import functools
+
 import numba
 import numpy as np
 from numba import prange
@@ -131,13 +133,24 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     if full_set:
         pos, vals, vol, hh = folded(layout, pos, vals, vol, hh)
     pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
+    # every level's interior points in one LRE-MOOD call: one tree and one pass for the mesh;
+    # only the points some particle reaches are fitted (the others are vacuum, exactly 0)
+    points = interior_points(layout)
+    origin, dx, _ = layout.meta()
+    g = layout.ghost
+    reached = np.zeros((layout.levels, *(n - 2 * g for n in layout.shape)), dtype=np.bool_)
+    _mark_reached(pos, hh, origin + g * dx[:, None], dx, reached)
+    reached = reached.reshape(-1)
+    est = np.zeros((len(points), vals.shape[1]))
+    if not reached.any():  # keep one point so that the counters have their keys
+        reached[0] = True
+    est[reached], _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points[reached],
+                                                    p_max=p_max, positive=(0,),
+                                                    fill_kernel=sph_kernel)
+    skipped = len(points) - int(np.count_nonzero(reached))
+    totals["points"] += skipped
+    totals["vacuum"] += skipped
     inner = tuple(layout.interior(d) for d in range(3))
-    # every level's interior points in one LRE-MOOD call: one tree and one pass for the mesh
-    points = np.concatenate([np.stack(np.broadcast_arrays(*layout.coordinates(level)),
-                                      axis=-1)[inner].reshape(-1, 3)
-                             for level in range(layout.levels)])
-    est, _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points, p_max=p_max, positive=(0,),
-                                           fill_kernel=sph_kernel)
     out = layout.empty(10)
     n_inner = [s.stop - s.start for s in inner]
     out[(slice(None), slice(None), *inner)] = \
@@ -147,6 +160,43 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
             fill_fine_ghosts(out, layout, level)
         fill_mirror_ghosts(out[level], layout, PARITY)
     return out, totals
+
+
+@functools.lru_cache(maxsize=8)
+def interior_points(layout):
+    """(levels * interior points, 3) coordinates of every level's interior points, level by
+    level in C order (read-only; made once per layout)."""
+    inner = tuple(layout.interior(d) for d in range(3))
+    points = np.concatenate([np.stack(np.broadcast_arrays(*layout.coordinates(level)),
+                                      axis=-1)[inner].reshape(-1, 3)
+                             for level in range(layout.levels)])
+    points.flags.writeable = False
+    return points
+
+
+@numba.njit(cache=True, parallel=True)
+def _mark_reached(pos, h, first, dx, out):
+    """out[level, i, j, k] = True at the interior points within the index box of some
+    particle's kernel support |r - r_b| < 2 h_b (a superset of the points it reaches, which
+    lre_mood's support rule fits); first (levels, 3): the first interior point of each level."""
+    for level in prange(out.shape[0]):
+        for b in range(len(h)):
+            lo = np.empty(3, dtype=np.int64)
+            hi = np.empty(3, dtype=np.int64)
+            empty = False
+            for d in range(3):
+                s_lo = (pos[b, d] - 2.0 * h[b] - first[level, d]) / dx[level]
+                s_hi = (pos[b, d] + 2.0 * h[b] - first[level, d]) / dx[level]
+                lo[d] = max(int(np.floor(s_lo)), 0)
+                hi[d] = min(int(np.ceil(s_hi)), out.shape[d + 1] - 1)
+                if hi[d] < lo[d]:
+                    empty = True
+            if empty:
+                continue
+            for i in range(lo[0], hi[0] + 1):
+                for j in range(lo[1], hi[1] + 1):
+                    for k in range(lo[2], hi[2] + 1):
+                        out[level, i, j, k] = True
 
 
 @numba.njit(cache=True, parallel=True)

@@ -30,7 +30,7 @@ from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
-from stages.spacetime.bssn_evolution import BSSNEvolution
+from stages.spacetime.bssn_evolution import BSSNEvolution, ssp_update
 from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.refinement import restrict
 from stages.spacetime.tov_metric import tov_bssn
@@ -50,6 +50,7 @@ class CoupledRun(Run):
         self.weights = bd.composite_weights(self.layout)
         self.mapping = {}  # MOOD counters summed over the run
         self._sources0 = None
+        self._buffers = None  # the rate and the two stage states, reused from step to step
         self.psi4 = None
         if "gw" in scene:
             surface = float(star["tov"]["R_iso"])
@@ -100,7 +101,7 @@ class CoupledRun(Run):
         self._checked_primitives(ev, stage)
         src = self._matter(ev, s)
         t0 = time.perf_counter()
-        k = self.bssn.rhs(self.u, np.zeros_like(self.u), src)
+        k = self.bssn.rhs(self.u, self._buffer(0), src)
         t1 = time.perf_counter()
         self.spacetime.update(self.u, k)
         ev.metric.dtg = self.spacetime.rate_at(s.x)
@@ -118,8 +119,16 @@ class CoupledRun(Run):
         ev = self.system.primitives(s)
         return self._complete(ev, s, K, stage)[:2]
 
-    def _grid_combine(self, a, b, wa, wb, dt, k):
-        out = wa * a + wb * (b + dt * k)
+    def _buffer(self, i):
+        """Scratch grid i (0: the rate, 1 and 2: the stage states): each is consumed before it
+        is written again within a step (the rate of a stage by the next stage's state)."""
+        if self._buffers is None or self._buffers[0].shape != self.u.shape:
+            self._buffers = [np.zeros_like(self.u) for _ in range(3)]
+        return self._buffers[i]
+
+    def _grid_combine(self, a, b, wa, wb, dt, k, out):
+        """wa a + wb (b + dt k) into out, then the substep's algebraic constraints and ghosts."""
+        ssp_update(a.reshape(-1), b.reshape(-1), k.reshape(-1), wa, wb, dt, out.reshape(-1))
         self.bssn.finish_substep(out)
         return out
 
@@ -140,13 +149,15 @@ class CoupledRun(Run):
         counts0 = self._counts  # LRE-MOOD's orders and fallbacks at the step's first stage
         dt = min(self.hydro_dt(s, ev0), self.bssn.dt, t_stop - s.t)
         y1 = self._combine(s, s, 0.0, 1.0, dt, ev0)
-        u1 = self._grid_combine(u, u, 0.0, 1.0, dt, k0)
+        u1 = self._grid_combine(u, u, 0.0, 1.0, dt, k0, self._buffer(1))
         ev1, k1 = self._stage(y1, u1, K, 1)
         y2 = self._combine(s, y1, 0.75, 0.25, dt, ev1)
-        u2 = self._grid_combine(u, u1, 0.75, 0.25, dt, k1)
+        u2 = self._grid_combine(u, u1, 0.75, 0.25, dt, k1, self._buffer(2))
         ev2, k2 = self._stage(y2, u2, K, 2)
         new = self._combine(s, y2, 1.0 / 3.0, 2.0 / 3.0, dt, ev2)
-        u_new = (1.0 / 3.0) * u + (2.0 / 3.0) * (u2 + dt * k2)
+        u_new = np.empty_like(u)
+        ssp_update(u.reshape(-1), u2.reshape(-1), k2.reshape(-1), 1.0 / 3.0, 2.0 / 3.0, dt,
+                   u_new.reshape(-1))
         for level in range(self.layout.levels - 1, 0, -1):
             restrict(u_new, self.layout, level)
         self.bssn.finish_substep(u_new)

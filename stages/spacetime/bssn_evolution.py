@@ -59,8 +59,9 @@ def _rk4_update(u, k, acc, stage, w, c):
 
 
 @numba.njit(cache=True, parallel=True)
-def _ssp_update(u, y, k, a, b, dt, out):
-    """out = a u + b (y + dt k) over the flat arrays (out may be y)."""
+def ssp_update(u, y, k, a, b, dt, out):
+    """out = a u + b (y + dt k) over the flat arrays (out may be y): one SSP-RK3 stage
+    combination, in one pass and without temporaries."""
     for i in prange(u.size):
         out[i] = a * u[i] + b * (y[i] + dt * k[i])
 
@@ -175,14 +176,14 @@ class BSSNEvolution:
             new = acc.copy()
         else:  # SSP-RK3, Shu & Osher 1988
             self.rhs(u, k, sources)
-            _ssp_update(uf, uf, kf, 0.0, 1.0, dt, sf)
+            ssp_update(uf, uf, kf, 0.0, 1.0, dt, sf)
             self.finish_substep(stage)
             self.rhs(stage, k, sources)
-            _ssp_update(uf, sf, kf, 0.75, 0.25, dt, sf)
+            ssp_update(uf, sf, kf, 0.75, 0.25, dt, sf)
             self.finish_substep(stage)
             self.rhs(stage, k, sources)
             new = np.empty_like(u)
-            _ssp_update(uf, sf, kf, 1.0 / 3.0, 2.0 / 3.0, dt, new.reshape(-1))
+            ssp_update(uf, sf, kf, 1.0 / 3.0, 2.0 / 3.0, dt, new.reshape(-1))
         for level in range(self.layout.levels - 1, 0, -1):
             restrict(new, self.layout, level)
         self.finish_substep(new)

@@ -11,7 +11,9 @@ quintic-Hermite interpolated to the particles like a frozen metric (stages.space
 METHOD.md 6), so that the energy equation gets its source Lambda (stages.evolve.gr_sources).
 """
 
+import numba
 import numpy as np
+from numba import prange
 
 from stages.coupling import hermite
 from stages.spacetime import bssn_vars as bv
@@ -20,19 +22,48 @@ from stages.spacetime.mesh import ADM_FIELDS, tensor_parity
 PARITY = tensor_parity(ADM_FIELDS)
 
 
+@numba.njit(cache=True, parallel=True)
+def _adm_fields(u, k, out, rate):
+    """out = (alpha, beta^i, gamma_ij = gt_ij / W^2) of u (levels, NVAR, ...); and, unless k has
+    no levels, rate = their time derivatives from the right-hand side k (module doc)."""
+    nl, nx = u.shape[0], u.shape[2]
+    with_rate = k.shape[0] > 0
+    for task in prange(nl * nx):
+        lv = task // nx
+        i = task - lv * nx
+        for j in range(u.shape[3]):
+            for m in range(u.shape[4]):
+                w = u[lv, bv.W, i, j, m]
+                iw2 = 1.0 / (w * w)
+                out[lv, 0, i, j, m] = u[lv, bv.ALPHA, i, j, m]
+                for a in range(3):
+                    out[lv, 1 + a, i, j, m] = u[lv, bv.BETA + a, i, j, m]
+                for p in range(6):
+                    out[lv, 4 + p, i, j, m] = u[lv, bv.GT + p, i, j, m] * iw2
+                if with_rate:
+                    kw = k[lv, bv.W, i, j, m] / (w * w * w)
+                    rate[lv, 0, i, j, m] = k[lv, bv.ALPHA, i, j, m]
+                    for a in range(3):
+                        rate[lv, 1 + a, i, j, m] = k[lv, bv.BETA + a, i, j, m]
+                    for p in range(6):
+                        rate[lv, 4 + p, i, j, m] = (k[lv, bv.GT + p, i, j, m] * iw2
+                                                    - 2.0 * u[lv, bv.GT + p, i, j, m] * kw)
+
+
+_NO_RATE = np.zeros((0, 1, 1, 1, 1))
+
+
 def adm_of(u):
     """(levels, 10, ...) ADM fields of a BSSN state."""
-    return np.stack([bv.bssn_to_adm(level)[0] for level in u])
+    out = np.empty((u.shape[0], len(ADM_FIELDS), *u.shape[2:]))
+    _adm_fields(np.ascontiguousarray(u), _NO_RATE, out, _NO_RATE)
+    return out
 
 
 def adm_rate(u, k):
     """(levels, 10, ...) time derivatives of the ADM fields from the BSSN right-hand side."""
-    out = np.empty((u.shape[0], len(ADM_FIELDS), *u.shape[2:]))
-    w = u[:, bv.W]
-    out[:, 0] = k[:, bv.ALPHA]
-    out[:, 1:4] = k[:, bv.BETA:bv.BETA + 3]
-    out[:, 4:10] = (k[:, bv.GT:bv.GT + 6] / (w * w)[:, None]
-                    - 2.0 * u[:, bv.GT:bv.GT + 6] * (k[:, bv.W] / w**3)[:, None])
+    adm, out = (np.empty((u.shape[0], len(ADM_FIELDS), *u.shape[2:])) for _ in range(2))
+    _adm_fields(np.ascontiguousarray(u), np.ascontiguousarray(k), adm, out)
     return out
 
 
@@ -46,8 +77,17 @@ class EvolvingSpacetime:
     def update(self, u, k=None):
         """Take the BSSN state u (and its right-hand side k, for the time derivatives)."""
         self.u = u
-        self.adm = np.ascontiguousarray(adm_of(u))
-        self.rate = None if k is None else np.ascontiguousarray(adm_rate(u, k))
+        shape = (u.shape[0], len(ADM_FIELDS), *u.shape[2:])
+        if getattr(self, "adm", None) is None or self.adm.shape != shape:
+            self.adm, self._rate = np.empty(shape), np.empty(shape)
+        # buffers reused from update to update: nothing keeps the fields of an older state
+        uc = np.ascontiguousarray(u)
+        if k is None:
+            _adm_fields(uc, _NO_RATE, self.adm, _NO_RATE)
+            self.rate = None
+        else:
+            _adm_fields(uc, np.ascontiguousarray(k), self.adm, self._rate)
+            self.rate = self._rate
 
     @property
     def data(self):

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from stages.coupling import lre_mood
 from stages.coupling import tmunu as tm
 from stages.initial_data.tov import solve_tov
 from stages.physics.eos import make_eos
@@ -160,3 +161,25 @@ def test_the_metric_rate_does_not_read_the_sources_at_ghost_points():
     g = lay.ghost
     changed[1, bv.RHO, g + 2, g + 2, g + 2] += 1e-3
     assert not np.array_equal(system.rhs(u, np.zeros_like(u), changed), k)
+
+
+def test_only_reached_points_are_fitted_and_nothing_else_changes():
+    """map_to_mesh fits only the interior points within some particle's kernel support: its
+    result equals LRE-MOOD run at every interior point of every level, to the last bit, and
+    so do its counters (the skipped points are counted as vacuum), for a ball off centre on a
+    bitant mesh whose finest level holds it only in part."""
+    rng = np.random.default_rng(7)
+    lay = MeshLayout(levels=3, points=16, outer=16.0, symmetry="bitant")
+    pos = _ball(rng, 3000, 2.5) + np.array([3.0, -1.0, 0.5])
+    m = len(pos)
+    T = rng.uniform(0.5, 1.0, (m, 10))
+    vol = np.full(m, 4.0 / 3.0 * np.pi * 2.5**3 / m)
+    h = np.full(m, 0.45)
+    grid, counts = tm.map_to_mesh(lay, pos, T, vol, h)
+    p, v, vl, hh = tm.with_mirror_images(lay, pos, T, vol, h)
+    est, _, ref = lre_mood.map_to_level(p, v, vl, hh, tm.interior_points(lay), positive=(0,))
+    inner = tuple(lay.interior(d) for d in range(3))
+    got = grid[(slice(None), slice(None), *inner)].swapaxes(0, 1).reshape(10, -1).T
+    np.testing.assert_array_equal(got, est)
+    assert counts == ref
+    assert 0 < counts["vacuum"] < counts["points"]

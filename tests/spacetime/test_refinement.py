@@ -97,3 +97,27 @@ def test_periodic_ghosts():
     lev[:, :, :, :g] = lev[:, :, :, -g:] = np.nan
     fill_periodic_ghosts(lev, g)
     np.testing.assert_allclose(lev, exact, atol=1e-12)
+
+
+@pytest.mark.parametrize("symmetry", ["none", "bitant", "octant"])
+def test_the_ghost_shell_kernel_is_the_dense_prolongation_on_the_shell(symmetry):
+    """The banded numba kernel of fill_fine_ghosts against the dense per-axis matrices of
+    `prolong` on random data: every shell point (mirror faces left out) equal to round-off,
+    and the fine interior untouched."""
+    L = MeshLayout(levels=2, points=16, outer=8.0, symmetry=symmetry)
+    rng = np.random.default_rng(3)
+    data = rng.standard_normal((2, 3, *L.shape))
+    before = data[1].copy()
+    fill_fine_ghosts(data, L, 1)
+    dense = prolong(L, data[0], 1)
+    g = L.ghost
+    shell = np.zeros(L.shape, dtype=bool)
+    for d, m in enumerate(L.mirrored):
+        idx = [slice(None)] * 3
+        idx[d] = slice(L.shape[d] - g, None)
+        shell[tuple(idx)] = True
+        if not m:
+            idx[d] = slice(0, g)
+            shell[tuple(idx)] = True
+    np.testing.assert_allclose(data[1][:, shell], dense[:, shell], rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(data[1][:, ~shell], before[:, ~shell])
