@@ -7,7 +7,7 @@ export PATH := $(BIN):$(PATH)
 
 .PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
 	tov-cowling cowling-stress bench-cowling bench-coupled \
-	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn gw-teukolsky \
+	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn bench-bns gw-teukolsky \
 	bns-lorene-reference tov-dynamic tov-unstable
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
@@ -234,7 +234,17 @@ bssn-puncture:
 	sphincs-analyze constraints $(OUT)/bssn-puncture/run --json --plot $(OUT)/bssn-puncture/constraints.png > $(OUT)/bssn-puncture/constraints.json
 	python scripts/bssn_summary.py puncture results/bssn-puncture.json $(OUT)/bssn-puncture/constraints.json $(OUT)/bssn-puncture/wall.txt
 
-bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn bench-coupled
+bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn bench-coupled bench-bns
+
+# The binary's step (issue 17): 20 coupled steps of two particle stars 45 km apart on 6 bitant
+# levels of 64^3 (about 10 min). BASELINE=<commit> re-measures that commit in the same run as
+# the first row; BNS_LABEL names this tree's row.
+BNS_STEPS ?= 20
+BNS_LABEL ?= current
+bench-bns:
+	python bench/bench_bns.py --out results/bench_bns.json --steps $(BNS_STEPS) --label "$(BNS_LABEL)" \
+	  $(if $(BASELINE),--baseline $(BASELINE))
+	python bench/update_readme.py ../README.md results
 
 bench-coupled:
 	python bench/bench_coupled.py --out results/bench_coupled.json --n 2000 4000 16000 --points 16 24 40

@@ -188,7 +188,9 @@ def measure(particle_file, d, steps, points, levels, half_width, neighbours):
     parts["other"] = med["step"] - sum(parts.values())
     dt = run.state.dt_prev
     steps_10ms = units.ms_to_code(10.0) / dt
-    return {"seconds_per_step": med["step"], "projected_hours_10ms": steps_10ms * med["step"] / 3600,
+    import stages
+
+    return {"seconds_per_step": med["step"], "tree": str(Path(stages.__file__).parents[1]), "projected_hours_10ms": steps_10ms * med["step"] / 3600,
             "parts": parts, "dt": dt, "steps_10ms": steps_10ms,
             "n_particles": len(run.state.x), "threads": numba.config.NUMBA_NUM_THREADS,
             "mesh": {"levels": levels, "points_per_level": points, "outer_boundary": outer,

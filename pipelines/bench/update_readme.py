@@ -243,6 +243,26 @@ def table_bench_coupled(r):
     return "\n".join(lines)
 
 
+def table_bench_bns(r):
+    m = r["rows"][0]["mesh"]
+    parts = list(r["rows"][0]["parts"])
+    lines = [stamp(r["machine"]), "",
+             f"Seconds per coupled SSP-RK3 step, two TOV particle stars (K = 123.719, Gamma = 2, "
+             f"M_b = 1.625; {r['rows'][0]['n_particles']} particles in all, 100 neighbours) 45 km "
+             f"apart, {m['levels']} levels of {m['points_per_level']}^3 in {m['symmetry']} "
+             f"symmetry, finest half-width {m['finest_half_width']:g} M, outer boundary "
+             f"{m['outer_boundary']:g} M; medians over the timed steps; the first row is the "
+             f"baseline, re-measured in the same run.", "",
+             "| row | commit | s/step | h for 10 ms | speed-up | " + " | ".join(parts) + " |",
+             "|---|---|---|---|---|" + "---|" * len(parts)]
+    base = r["rows"][0]["seconds_per_step"]
+    for row in r["rows"]:
+        lines.append(f"| {row['label']} | {row['commit']} | {row['seconds_per_step']:.2f} | "
+                     f"{row['projected_hours_10ms']:.1f} | {base / row['seconds_per_step']:.2f} | "
+                     + " | ".join(f"{row['parts'][k]:.2f}" for k in parts) + " |")
+    return "\n".join(lines)
+
+
 TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube": table_shocktube,
           "bench_sph": table_bench_sph,
           "tov-cowling": functools.partial(table_star_modes, reference="Cowling"),
@@ -251,7 +271,7 @@ TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube
           "bssn-linear-wave": table_bssn_wave, "bssn-robust": table_bssn_robust,
           "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn,
           "gw-teukolsky": table_gw_teukolsky, "bns-lorene-reference": table_bns_lorene_reference,
-          "bench_coupled": table_bench_coupled}
+          "bench_coupled": table_bench_coupled, "bench_bns": table_bench_bns}
 
 
 def _render(name, render, results):

@@ -203,15 +203,15 @@ def _mark_reached(pos, h, first, dx, out):
 def _sources(T, adm, out):
     nx, ny, nz = T.shape[1], T.shape[2], T.shape[3]
     for i in prange(nx):
+        tij = np.empty((3, 3))  # scratch per x-plane, not per point
+        bt = np.empty(3)  # beta^j T_ij
         for j in range(ny):
             for k in range(nz):
                 alpha = adm[0, i, j, k]
                 b0, b1, b2 = adm[1, i, j, k], adm[2, i, j, k], adm[3, i, j, k]
-                tij = np.empty((3, 3))
                 for q in range(6):
                     tij[_I[q], _J[q]] = tij[_J[q], _I[q]] = T[4 + q, i, j, k]
                 beta = (b0, b1, b2)
-                bt = np.empty(3)  # beta^j T_ij
                 for a in range(3):
                     bt[a] = beta[0] * tij[a, 0] + beta[1] * tij[a, 1] + beta[2] * tij[a, 2]
                 btb = beta[0] * bt[0] + beta[1] * bt[1] + beta[2] * bt[2]

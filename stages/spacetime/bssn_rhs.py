@@ -71,7 +71,7 @@ from stages.spacetime import fd
 W, GT, K, AT, GAM, ALPHA, BETA = bv.W, bv.GT, bv.K, bv.AT, bv.GAM, bv.ALPHA, bv.BETA
 NVAR, NSOURCE, RHO, S_VEC, S_TEN, SYM = bv.NVAR, bv.NSOURCE, bv.RHO, bv.S_VEC, bv.S_TEN, bv.SYM
 
-GHOST = 4
+GHOST = fd.MAX_REACH  # the interior along z starts here (the kernels use it as a constant)
 # variables whose second derivatives pass 1b takes, and their slot in the d2 scratch
 SECOND = np.array([W, GT, GT + 1, GT + 2, GT + 3, GT + 4, GT + 5, ALPHA, BETA, BETA + 1,
                    BETA + 2], dtype=np.int64)
@@ -91,65 +91,75 @@ FAST = {"contract", "reassoc", "arcp", "nsz"}
 
 @numba.njit(cache=True, parallel=True, fastmath=FAST)
 def _first_derivatives(u, i0, ns, lo, hi, inv_dx, order, d1s, adv):
-    """Pass 1a on the slab of x-planes i0 .. i0 + ns - 1: d1s[.., 3 v + a] = d_a u_v and
-    adv[.., v] = beta^k d_k u_v (upwinded)."""
+    """Pass 1a on the slab of x-planes i0 .. i0 + ns - 1: d1s[.., 3 v + a, k] = d_a u_v and
+    adv[.., v, k] = beta^k d_k u_v (upwinded)."""
     nyi = hi[1] - lo[1]
     nzi = hi[2] - lo[2]
     for line in prange(ns * nyi):
         ii = line // nyi
         jj = line - ii * nyi
-        i = i0 + ii
-        j = lo[1] + jj
-        # One variable at a time along the line, so the stencils stream through a few lines of
-        # one grid function; the axes are spelt out as constants (not a loop variable) so the
-        # stencil offsets fold and the k loop vectorises: about 10x faster than a loop over axes.
-        for v in range(u.shape[0]):
-            for kk in range(nzi):
-                k = lo[2] + kk
-                o = d1s[ii, jj, kk]
-                o[3 * v] = fd.d1(u, v, i, j, k, 0, order) * inv_dx[0]
-                o[3 * v + 1] = fd.d1(u, v, i, j, k, 1, order) * inv_dx[1]
-                o[3 * v + 2] = fd.d1(u, v, i, j, k, 2, order) * inv_dx[2]
-                # beta D_upwind = beta (D+ + D-)/2 + |beta| (D+ - D-)/2: no branch
-                # (McLachlan's symmetric/antisymmetric split)
-                b0 = u[BETA, i, j, k]
-                b1 = u[BETA + 1, i, j, k]
-                b2 = u[BETA + 2, i, j, k]
-                f0 = fd.d1_upwind(u, v, i, j, k, 0, order, True)
-                r0 = fd.d1_upwind(u, v, i, j, k, 0, order, False)
-                f1 = fd.d1_upwind(u, v, i, j, k, 1, order, True)
-                r1 = fd.d1_upwind(u, v, i, j, k, 1, order, False)
-                f2 = fd.d1_upwind(u, v, i, j, k, 2, order, True)
-                r2 = fd.d1_upwind(u, v, i, j, k, 2, order, False)
-                adv[ii, jj, kk, v] = ((b0 * (f0 + r0) + abs(b0) * (f0 - r0)) * inv_dx[0]
-                                      + (b1 * (f1 + r1) + abs(b1) * (f1 - r1)) * inv_dx[1]
-                                      + (b2 * (f2 + r2) + abs(b2) * (f2 - r2)) * inv_dx[2]) * 0.5
+        if order == 4:  # the order a constant inside the line: the stencil offsets fold
+            _first_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 4, d1s[ii, jj], adv[ii, jj])
+        else:
+            _first_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 6, d1s[ii, jj], adv[ii, jj])
+
+
+@numba.njit(cache=True, inline="always", fastmath=FAST)
+def _first_line(u, i, j, nzi, inv_dx, order, d1, adv):
+    # One variable at a time along the line, so the stencils stream through a few lines of
+    # one grid function; the axes are spelt out as constants (not a loop variable), k starts at
+    # the constant GHOST and the outputs are contiguous in k: the k loop vectorises.
+    for v in range(u.shape[0]):
+        for kk in range(nzi):
+            k = GHOST + kk
+            d1[3 * v, kk] = fd.d1(u, v, i, j, k, 0, order) * inv_dx[0]
+            d1[3 * v + 1, kk] = fd.d1(u, v, i, j, k, 1, order) * inv_dx[1]
+            d1[3 * v + 2, kk] = fd.d1(u, v, i, j, k, 2, order) * inv_dx[2]
+            # beta D_upwind = beta (D+ + D-)/2 + |beta| (D+ - D-)/2: no branch
+            # (McLachlan's symmetric/antisymmetric split)
+            b0 = u[BETA, i, j, k]
+            b1 = u[BETA + 1, i, j, k]
+            b2 = u[BETA + 2, i, j, k]
+            f0 = fd.d1_upwind(u, v, i, j, k, 0, order, True)
+            r0 = fd.d1_upwind(u, v, i, j, k, 0, order, False)
+            f1 = fd.d1_upwind(u, v, i, j, k, 1, order, True)
+            r1 = fd.d1_upwind(u, v, i, j, k, 1, order, False)
+            f2 = fd.d1_upwind(u, v, i, j, k, 2, order, True)
+            r2 = fd.d1_upwind(u, v, i, j, k, 2, order, False)
+            adv[v, kk] = ((b0 * (f0 + r0) + abs(b0) * (f0 - r0)) * inv_dx[0]
+                          + (b1 * (f1 + r1) + abs(b1) * (f1 - r1)) * inv_dx[1]
+                          + (b2 * (f2 + r2) + abs(b2) * (f2 - r2)) * inv_dx[2]) * 0.5
 
 
 @numba.njit(cache=True, parallel=True)  # exact cancellation on constants: no reassociation
 def _second_derivatives(u, i0, ns, lo, hi, inv_dx, order, d2s):
-    """Pass 1b on the slab: d2s[.., 6 q + p] = d_a d_b u_SECOND[q] for the pair p = SYM[a, b]
-    (axes spelt out as constants, as in pass 1a)."""
+    """Pass 1b on the slab: d2s[.., 6 q + p, k] = d_a d_b u_SECOND[q] for the pair
+    p = SYM[a, b] (axes spelt out as constants, as in pass 1a)."""
     nyi = hi[1] - lo[1]
     nzi = hi[2] - lo[2]
-    xx, xy, xz = inv_dx[0] * inv_dx[0], inv_dx[0] * inv_dx[1], inv_dx[0] * inv_dx[2]
-    yy, yz, zz = inv_dx[1] * inv_dx[1], inv_dx[1] * inv_dx[2], inv_dx[2] * inv_dx[2]
     for line in prange(ns * nyi):
         ii = line // nyi
         jj = line - ii * nyi
-        i = i0 + ii
-        j = lo[1] + jj
-        for q in range(SECOND.size):
-            v = SECOND[q]
-            for kk in range(nzi):
-                k = lo[2] + kk
-                o = d2s[ii, jj, kk]
-                o[6 * q] = fd.d2(u, v, i, j, k, 0, 0, order) * xx
-                o[6 * q + 1] = fd.d2(u, v, i, j, k, 0, 1, order) * xy
-                o[6 * q + 2] = fd.d2(u, v, i, j, k, 0, 2, order) * xz
-                o[6 * q + 3] = fd.d2(u, v, i, j, k, 1, 1, order) * yy
-                o[6 * q + 4] = fd.d2(u, v, i, j, k, 1, 2, order) * yz
-                o[6 * q + 5] = fd.d2(u, v, i, j, k, 2, 2, order) * zz
+        if order == 4:
+            _second_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 4, d2s[ii, jj])
+        else:
+            _second_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 6, d2s[ii, jj])
+
+
+@numba.njit(cache=True, inline="always")
+def _second_line(u, i, j, nzi, inv_dx, order, d2):
+    xx, xy, xz = inv_dx[0] * inv_dx[0], inv_dx[0] * inv_dx[1], inv_dx[0] * inv_dx[2]
+    yy, yz, zz = inv_dx[1] * inv_dx[1], inv_dx[1] * inv_dx[2], inv_dx[2] * inv_dx[2]
+    for q in range(SECOND.size):
+        v = SECOND[q]
+        for kk in range(nzi):
+            k = GHOST + kk
+            d2[6 * q, kk] = fd.d2(u, v, i, j, k, 0, 0, order) * xx
+            d2[6 * q + 1, kk] = fd.d2(u, v, i, j, k, 0, 1, order) * xy
+            d2[6 * q + 2, kk] = fd.d2(u, v, i, j, k, 0, 2, order) * xz
+            d2[6 * q + 3, kk] = fd.d2(u, v, i, j, k, 1, 1, order) * yy
+            d2[6 * q + 4, kk] = fd.d2(u, v, i, j, k, 1, 2, order) * yz
+            d2[6 * q + 5, kk] = fd.d2(u, v, i, j, k, 2, 2, order) * zz
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FAST)
@@ -171,9 +181,9 @@ def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
         dw = np.empty(3)
         ddw = np.empty((3, 3))
         for kk in range(nzi):
-            k = lo[2] + kk
-            d1 = d1s[ii, jj, kk]
-            d2 = d2s[ii, jj, kk]
+            k = GHOST + kk
+            d1 = d1s[ii, jj, :, kk]
+            d2 = d2s[ii, jj, :, kk]
             w = u[W, i, j, k]
             for a in range(3):
                 dw[a] = d1[3 * W + a]
@@ -273,11 +283,11 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
         sij = np.zeros((3, 3))
         svec = np.zeros(3)
         for kk in range(nzi):
-            k = lo[2] + kk
-            d1 = d1s[ii, jj, kk]
-            d2 = d2s[ii, jj, kk]
+            k = GHOST + kk
+            d1 = d1s[ii, jj, :, kk]
+            d2 = d2s[ii, jj, :, kk]
             g = geo[ii, jj, kk]
-            ad = adv[ii, jj, kk]
+            ad = adv[ii, jj, :, kk]
             w = u[W, i, j, k]
             trk = u[K, i, j, k]
             alpha = u[ALPHA, i, j, k]
@@ -396,8 +406,8 @@ def _constraints(u, i0, ns, lo, hi, d1s, geo, src, matter, out):
         at = np.empty((3, 3))
         chr_ = np.empty((3, 3, 3))
         for kk in range(nzi):
-            k = lo[2] + kk
-            d1 = d1s[ii, jj, kk]
+            k = GHOST + kk
+            d1 = d1s[ii, jj, :, kk]
             g = geo[ii, jj, kk]
             w = u[W, i, j, k]
             trk = u[K, i, j, k]
@@ -453,9 +463,9 @@ class Workspace:
         per_plane = nyi * nzi * (3 * NVAR + 6 * NSECOND + NVAR + NGEO)
         self.slab = int(slab) if slab else max(1, min(nxi, self.SCRATCH_DOUBLES // per_plane))
         s = self.slab
-        self.d1 = np.empty((s, nyi, nzi, 3 * NVAR))
-        self.d2 = np.empty((s, nyi, nzi, 6 * NSECOND))
-        self.adv = np.empty((s, nyi, nzi, NVAR))
+        self.d1 = np.empty((s, nyi, 3 * NVAR, nzi))  # contiguous in k: passes 1a, 1b vectorise
+        self.d2 = np.empty((s, nyi, 6 * NSECOND, nzi))
+        self.adv = np.empty((s, nyi, NVAR, nzi))
         self.geo = np.empty((s, nyi, nzi, NGEO))
         self.no_sources = np.zeros((NSOURCE, 1, 1, 1))
 
@@ -468,9 +478,9 @@ def _prepare(u, dx, fd_order, ghost, sources, workspace):
     if u.ndim != 4 or u.shape[0] != NVAR:
         raise ValueError(f"a BSSN level array ({NVAR}, nx, ny, nz) expected, not {u.shape}")
     u = np.ascontiguousarray(u, dtype=np.float64)
-    need = fd.reach(fd_order)
-    if ghost < need:
-        raise ValueError(f"order {fd_order} needs ghost >= {need}, not {ghost}")
+    fd.reach(fd_order)  # checks the order
+    if ghost != GHOST:
+        raise ValueError(f"the BSSN kernels take levels with {GHOST} ghost points, not {ghost}")
     ws = workspace
     if ws is None or ws.shape != u.shape[1:] or ws.ghost != ghost:
         ws = Workspace(u.shape[1:], ghost)

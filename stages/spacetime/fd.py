@@ -36,6 +36,11 @@ import numpy as np
 from numba import prange
 
 ORDERS = (4, 6)
+# Points each side that the widest stencil reads (order 6 upwind and KO), the mesh's ghost
+# width. The kernels that sweep a row along z start it at this index, a constant: with a
+# runtime start numba's negative-index wrap-around on every k +- m blocks vectorisation
+# (measured on Zen 4: a scalar loop, with the constant a vectorised one).
+MAX_REACH = 4
 
 
 def reach(order):
@@ -53,16 +58,6 @@ def _step(a):
     if a == 1:
         return 0, 1, 0
     return 0, 0, 1
-
-
-@numba.njit(cache=True, inline="always")
-def _c1(order, m):
-    """Numerator of the centred first-derivative weight at offset +m (m >= 1)."""
-    if order == 4:
-        return 8.0 if m == 1 else -1.0
-    if m == 1:
-        return 45.0
-    return -9.0 if m == 2 else 1.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -90,17 +85,25 @@ def d2(u, v, i, j, k, a, b, order):
         s3 = u[v, i + 3 * di, j + 3 * dj, k + 3 * dk] + u[v, i - 3 * di, j - 3 * dj, k - 3 * dk]
         return (-490.0 * u[v, i, j, k] + 270.0 * s1 - 27.0 * s2 + 2.0 * s3) / 180.0
     ei, ej, ek = _step(b)
-    s = 0.0
-    for m in range(1, order // 2 + 1):
-        ai, aj, ak = m * di, m * dj, m * dk
-        t1 = _cross(u, v, i, j, k, ai, aj, ak, ei, ej, ek)
-        t2 = _cross(u, v, i, j, k, ai, aj, ak, 2 * ei, 2 * ej, 2 * ek)
-        if order == 4:
-            s += _c1(4, m) * (8.0 * t1 - t2)
-        else:
-            t3 = _cross(u, v, i, j, k, ai, aj, ak, 3 * ei, 3 * ej, 3 * ek)
-            s += _c1(6, m) * (45.0 * t1 - 9.0 * t2 + t3)
-    return s / (144.0 if order == 4 else 3600.0)
+    # the sum over the offsets m along a written out, so that every offset is a constant
+    if order == 4:
+        return (8.0 * _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 1, 4)
+                - _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 2, 4)) / 144.0
+    return (45.0 * _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 1, 6)
+            - 9.0 * _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 2, 6)
+            + _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 3, 6)) / 3600.0
+
+
+@numba.njit(cache=True, inline="always")
+def _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, m, order):
+    """The first-derivative stencil along b of the difference at +-m along a (no weights)."""
+    ai, aj, ak = m * di, m * dj, m * dk
+    t1 = _cross(u, v, i, j, k, ai, aj, ak, ei, ej, ek)
+    t2 = _cross(u, v, i, j, k, ai, aj, ak, 2 * ei, 2 * ej, 2 * ek)
+    if order == 4:
+        return 8.0 * t1 - t2
+    t3 = _cross(u, v, i, j, k, ai, aj, ak, 3 * ei, 3 * ej, 3 * ek)
+    return 45.0 * t1 - 9.0 * t2 + t3
 
 
 @numba.njit(cache=True, inline="always")
@@ -146,17 +149,33 @@ def ko(u, v, i, j, k, a, order):
 
 
 @numba.njit(cache=True, parallel=True)
-def add_dissipation(u, out, eps, inv_dx, order, lo, hi):
-    """out[v] += eps sum_a Q_a u[v] / dx_a for every variable on the points lo <= idx < hi
-    (McLachlan adds eps_diss * Q to every evolved variable's RHS, METHOD.md 5.3)."""
+def _add_dissipation(u, out, eps, inv_dx, order, lo, hi):
     for i in prange(lo[0], hi[0]):
         for v in range(u.shape[0]):  # one variable at a time: the stencils stream
             for j in range(lo[1], hi[1]):
-                for k in range(lo[2], hi[2]):
-                    # axes as constants, not a loop: the offsets fold and the k loop vectorises
-                    out[v, i, j, k] += eps * (ko(u, v, i, j, k, 0, order) * inv_dx[0]
-                                              + ko(u, v, i, j, k, 1, order) * inv_dx[1]
-                                              + ko(u, v, i, j, k, 2, order) * inv_dx[2])
+                if order == 4:  # the order a constant in the row loop: the offsets fold
+                    _ko_row(u, out, eps, inv_dx, v, i, j, hi[2] - MAX_REACH, 4)
+                else:
+                    _ko_row(u, out, eps, inv_dx, v, i, j, hi[2] - MAX_REACH, 6)
+
+
+@numba.njit(cache=True, inline="always")
+def _ko_row(u, out, eps, inv_dx, v, i, j, n, order):
+    for kk in range(n):
+        k = MAX_REACH + kk
+        # axes as constants, not a loop: the offsets fold and the k loop vectorises
+        out[v, i, j, k] += eps * (ko(u, v, i, j, k, 0, order) * inv_dx[0]
+                                  + ko(u, v, i, j, k, 1, order) * inv_dx[1]
+                                  + ko(u, v, i, j, k, 2, order) * inv_dx[2])
+
+
+def add_dissipation(u, out, eps, inv_dx, order, lo, hi):
+    """out[v] += eps sum_a Q_a u[v] / dx_a for every variable on the points lo <= idx < hi
+    (McLachlan adds eps_diss * Q to every evolved variable's RHS, METHOD.md 5.3). The rows
+    along z start at MAX_REACH (lo[2] == MAX_REACH)."""
+    if lo[2] != MAX_REACH:
+        raise ValueError(f"the interior along z must start at index {MAX_REACH}, not {lo[2]}")
+    _add_dissipation(u, out, eps, inv_dx, order, lo, hi)
 
 
 # operator codes of `stencil`
