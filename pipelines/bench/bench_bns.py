@@ -139,7 +139,7 @@ def measure(particle_file, d, steps, points, levels, half_width, neighbours):
     scene = load_scene(SCENE, [f"eos.K={K_POLY!r}", f"hydro.neighbours={neighbours}",
                                f"grid.levels={levels}", f"grid.points_per_level={points}",
                                f"grid.outer_boundary={outer!r}", "grid.symmetry='bitant'",
-                               "output.diagnostics=['energy', 'baryon_number', 'con2prim']"])
+                               "output.diagnostics=['energy', 'baryon_number', 'con2prim', 'constraints']"])
     with tempfile.TemporaryDirectory() as tmp:
         run = _superposed_run(d).from_initial(scene, particle_file, Path(tmp) / "run")
     clock = _Clock()

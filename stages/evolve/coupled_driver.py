@@ -13,8 +13,9 @@ After each stage the BSSN state gets its algebraic constraints and ghosts, after
 restriction (stages.spacetime.bssn_evolution). Initial metric: the star's TOV solution as BSSN
 variables (K_ij = 0, beta = 0). The run directory adds metric.nc (the BSSN state at the last
 checkpoint, written right after checkpoint.h5 and with its time; a restart continues from the
-pair) to the particle driver's files, and the diagnostics add the constraint norms and the
-minimum lapse on the mesh (and, with a [gw] table, the psi4 modes on spheres outside the star).
+pair) to the particle driver's files, and the diagnostics add the minimum lapse on the mesh,
+the constraint norms when output.diagnostics asks for "constraints" (a Ricci pass over every
+level), and, with a [gw] table, the psi4 modes on spheres outside the star.
 """
 
 import time
@@ -166,8 +167,9 @@ class CoupledRun(Run):
                                   f"(step {s.step + 1})")
         new.t, new.step, new.s_prev, new.dt_prev, new.K = s.t + dt, s.step + 1, s_now, dt, K
         row = self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored, ev1)
-        row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
-                                   self._sources0)
+        if "constraints" in self.diagnostics:  # a Ricci pass over every level: on request
+            row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
+                                       self._sources0)
         row["min_lapse_mesh"] = bd.min_lapse(u, self.layout)
         row |= {f"lre_{k}": v for k, v in counts0.items()}
         if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star

@@ -177,7 +177,9 @@ SCHEMA = {
                            ("energy", "momentum", "baryon_number", "con2prim", "dissipation"),
                            "time series of particle scenes to compute; others are not "
                            "computed at all (a vacuum bssn scene always records its constraint "
-                           "norms, minimum lapse and ADM mass or error); quadrupole: I_ij and "
+                           "norms, minimum lapse and ADM mass or error); constraints: the "
+                           "metric's constraint norms of a coupled run, a Ricci pass over every "
+                           "level per step; quadrupole: I_ij and "
                            "its first two time derivatives for the quadrupole-formula strain",
                            choices=("energy", "momentum", "baryon_number", "con2prim",
                                     "dissipation", "central_density", "surface", "constraints",

@@ -180,19 +180,18 @@ def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
         gd = np.empty(3)
         dw = np.empty(3)
         ddw = np.empty((3, 3))
+        d1, d2, g = d1s[ii, jj], d2s[ii, jj], geo[ii, jj]  # (component, k) rows of the line
         for kk in range(nzi):
             k = GHOST + kk
-            d1 = d1s[ii, jj, :, kk]
-            d2 = d2s[ii, jj, :, kk]
             w = u[W, i, j, k]
             for a in range(3):
-                dw[a] = d1[3 * W + a]
+                dw[a] = d1[3 * W + a, kk]
                 for b in range(3):
                     p = SYM[a, b]
                     gt[a, b] = u[GT + p, i, j, k]
-                    ddw[a, b] = d2[6 * Q_W + p]
+                    ddw[a, b] = d2[6 * Q_W + p, kk]
                     for c in range(3):
-                        dgt[a, b, c] = d1[3 * (GT + p) + c]
+                        dgt[a, b, c] = d1[3 * (GT + p) + c, kk]
             c00 = gt[1, 1] * gt[2, 2] - gt[1, 2] * gt[1, 2]
             c01 = gt[0, 2] * gt[1, 2] - gt[0, 1] * gt[2, 2]
             c02 = gt[0, 1] * gt[1, 2] - gt[0, 2] * gt[1, 1]
@@ -230,21 +229,20 @@ def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
                         ddw_cov -= chr_[c, a, b] * dw[c]
                     lap_w += gtu[a, b] * ddw_cov
                     dw2 += gtu[a, b] * dw[a] * dw[b]
-            g = geo[ii, jj, kk]
             for p in range(6):
                 a = PA[p]
                 b = PB[p]
-                g[G_GTU + p] = gtu[a, b]
+                g[G_GTU + p, kk] = gtu[a, b]
                 for c in range(3):
-                    g[G_CHR + 6 * c + p] = chr_[c, a, b]
+                    g[G_CHR + 6 * c + p, kk] = chr_[c, a, b]
                 rt = 0.0
                 for l in range(3):
                     for m in range(3):
-                        rt -= 0.5 * gtu[l, m] * d2[6 * (Q_GT + p) + SYM[l, m]]
+                        rt -= 0.5 * gtu[l, m] * d2[6 * (Q_GT + p) + SYM[l, m], kk]
                 for c in range(3):
                     # gt_k(i d_j) Gt^k with the evolved Gt^k; Gd^k Gt_(ij)k
-                    rt += 0.5 * (gt[c, a] * d1[3 * (GAM + c) + b]
-                                 + gt[c, b] * d1[3 * (GAM + c) + a])
+                    rt += 0.5 * (gt[c, a] * d1[3 * (GAM + c) + b, kk]
+                                 + gt[c, b] * d1[3 * (GAM + c) + a, kk])
                     rt += 0.5 * gd[c] * (gl[a, b, c] + gl[b, a, c])
                     for l in range(3):
                         for m in range(3):
@@ -254,10 +252,10 @@ def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
                 ddw_cov = ddw[a, b]
                 for c in range(3):
                     ddw_cov -= chr_[c, a, b] * dw[c]
-                g[G_RIC + p] = (w * w * rt + w * (ddw_cov + gt[a, b] * lap_w)
+                g[G_RIC + p, kk] = (w * w * rt + w * (ddw_cov + gt[a, b] * lap_w)
                                 - 2.0 * gt[a, b] * dw2)
             for a in range(3):
-                g[G_GD + a] = gd[a]
+                g[G_GD + a, kk] = gd[a]
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FAST)
@@ -282,12 +280,10 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
         x = np.empty((3, 3))
         sij = np.zeros((3, 3))
         svec = np.zeros(3)
+        d1, d2, g = d1s[ii, jj], d2s[ii, jj], geo[ii, jj]  # (component, k) rows of the line
+        ad = adv[ii, jj]
         for kk in range(nzi):
             k = GHOST + kk
-            d1 = d1s[ii, jj, :, kk]
-            d2 = d2s[ii, jj, :, kk]
-            g = geo[ii, jj, kk]
-            ad = adv[ii, jj, :, kk]
             w = u[W, i, j, k]
             trk = u[K, i, j, k]
             alpha = u[ALPHA, i, j, k]
@@ -296,10 +292,10 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
                     p = SYM[a, b]
                     gt[a, b] = u[GT + p, i, j, k]
                     at[a, b] = u[AT + p, i, j, k]
-                    gtu[a, b] = g[G_GTU + p]
-                    dbeta[a, b] = d1[3 * (BETA + a) + b]
+                    gtu[a, b] = g[G_GTU + p, kk]
+                    dbeta[a, b] = d1[3 * (BETA + a) + b, kk]
                     for c in range(3):
-                        chr_[c, a, b] = g[G_CHR + 6 * c + p]
+                        chr_[c, a, b] = g[G_CHR + 6 * c + p, kk]
             rho = 0.0
             if matter:
                 rho = src[RHO, i, j, k]
@@ -326,28 +322,28 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
             dwda = 0.0
             for a in range(3):
                 for b in range(3):
-                    dwda += gtu[a, b] * d1[3 * W + a] * d1[3 * ALPHA + b]
+                    dwda += gtu[a, b] * d1[3 * W + a, kk] * d1[3 * ALPHA + b, kk]
             tr_dda = 0.0
             trs = 0.0
             for a in range(3):
                 for b in range(3):
-                    s = d2[6 * Q_ALPHA + SYM[a, b]]
+                    s = d2[6 * Q_ALPHA + SYM[a, b], kk]
                     for c in range(3):
-                        s -= chr_[c, a, b] * d1[3 * ALPHA + c]
-                    dda[a, b] = (w * w * s + w * (d1[3 * W + a] * d1[3 * ALPHA + b]
-                                                  + d1[3 * W + b] * d1[3 * ALPHA + a]
+                        s -= chr_[c, a, b] * d1[3 * ALPHA + c, kk]
+                    dda[a, b] = (w * w * s + w * (d1[3 * W + a, kk] * d1[3 * ALPHA + b, kk]
+                                                  + d1[3 * W + b, kk] * d1[3 * ALPHA + a, kk]
                                                   - gt[a, b] * dwda))
                     tr_dda += gtu[a, b] * dda[a, b]
                     trs += gtu[a, b] * sij[a, b]
             trs *= w * w
-            out[W, i, j, k] = w * (alpha * trk - divb) / 3.0 + ad[W]
+            out[W, i, j, k] = w * (alpha * trk - divb) / 3.0 + ad[W, kk]
             out[K, i, j, k] = (-tr_dda + alpha * (atat + trk * trk / 3.0)
-                               + FOUR_PI * alpha * (rho + trs) + ad[K])
+                               + FOUR_PI * alpha * (rho + trs) + ad[K, kk])
             # trace-free part of X_ij = -W^2 D_i D_j alpha + alpha (W^2 R_ij - 8 pi W^2 S_ij)
             trx = 0.0
             for a in range(3):
                 for b in range(3):
-                    x[a, b] = -dda[a, b] + alpha * (g[G_RIC + SYM[a, b]]
+                    x[a, b] = -dda[a, b] + alpha * (g[G_RIC + SYM[a, b], kk]
                                                     - 2.0 * FOUR_PI * w * w * sij[a, b])
                     trx += gtu[a, b] * x[a, b]
             for p in range(6):
@@ -360,11 +356,11 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
                     lie_g += gt[a, c] * dbeta[c, b] + gt[b, c] * dbeta[c, a]
                     lie_a += at[a, c] * dbeta[c, b] + at[b, c] * dbeta[c, a]
                     aa += at[a, c] * atm[c, b]
-                out[GT + p, i, j, k] = (-2.0 * alpha * at[a, b] + ad[GT + p] + lie_g
+                out[GT + p, i, j, k] = (-2.0 * alpha * at[a, b] + ad[GT + p, kk] + lie_g
                                         - 2.0 / 3.0 * gt[a, b] * divb)
                 out[AT + p, i, j, k] = (x[a, b] - gt[a, b] * trx / 3.0
                                         + alpha * (trk * at[a, b] - 2.0 * aa)
-                                        + ad[AT + p] + lie_a - 2.0 / 3.0 * at[a, b] * divb)
+                                        + ad[AT + p, kk] + lie_a - 2.0 / 3.0 * at[a, b] * divb)
             inv_w = 1.0 / w
             for a in range(3):
                 s = 0.0  # Gt^a_bc At^bc
@@ -373,23 +369,23 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
                         s += chr_[a, b, c] * atu[b, c]
                 r = 0.0
                 for b in range(3):
-                    r += -2.0 * atu[a, b] * d1[3 * ALPHA + b]
-                    r += 2.0 * alpha * (-2.0 / 3.0 * gtu[a, b] * d1[3 * K + b]
+                    r += -2.0 * atu[a, b] * d1[3 * ALPHA + b, kk]
+                    r += 2.0 * alpha * (-2.0 / 3.0 * gtu[a, b] * d1[3 * K + b, kk]
                                         - 2.0 * FOUR_PI * gtu[a, b] * svec[b]
-                                        - 3.0 * atu[a, b] * d1[3 * W + b] * inv_w)
-                    r += -g[G_GD + b] * dbeta[a, b]
+                                        - 3.0 * atu[a, b] * d1[3 * W + b, kk] * inv_w)
+                    r += -g[G_GD + b, kk] * dbeta[a, b]
                     ddb = 0.0  # d_b d_c beta^c
                     for c in range(3):
-                        ddb += d2[6 * (Q_BETA + c) + SYM[b, c]]
-                        r += gtu[b, c] * d2[6 * (Q_BETA + a) + SYM[b, c]]  # gt^bc d_b d_c beta^a
+                        ddb += d2[6 * (Q_BETA + c) + SYM[b, c], kk]
+                        r += gtu[b, c] * d2[6 * (Q_BETA + a) + SYM[b, c], kk]  # gt^bc d_b d_c beta^a
                     r += gtu[a, b] * ddb / 3.0
-                r += 2.0 * alpha * s + 2.0 / 3.0 * g[G_GD + a] * divb + ad[GAM + a]
+                r += 2.0 * alpha * s + 2.0 / 3.0 * g[G_GD + a, kk] * divb + ad[GAM + a, kk]
                 out[GAM + a, i, j, k] = r
-            out[ALPHA, i, j, k] = -hf * alpha**hn * trk + (ad[ALPHA] if advect_lapse else 0.0)
+            out[ALPHA, i, j, k] = -hf * alpha**hn * trk + (ad[ALPHA, kk] if advect_lapse else 0.0)
             for a in range(3):
                 out[BETA + a, i, j, k] = (shift_c * (u[GAM + a, i, j, k]
                                                      - eta * u[BETA + a, i, j, k])
-                                          + (ad[BETA + a] if advect_shift else 0.0))
+                                          + (ad[BETA + a, kk] if advect_shift else 0.0))
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FAST)
@@ -405,24 +401,23 @@ def _constraints(u, i0, ns, lo, hi, d1s, geo, src, matter, out):
         gtu = np.empty((3, 3))
         at = np.empty((3, 3))
         chr_ = np.empty((3, 3, 3))
+        d1, g = d1s[ii, jj], geo[ii, jj]  # (component, k) rows of the line
         for kk in range(nzi):
             k = GHOST + kk
-            d1 = d1s[ii, jj, :, kk]
-            g = geo[ii, jj, kk]
             w = u[W, i, j, k]
             trk = u[K, i, j, k]
             for a in range(3):
                 for b in range(3):
                     p = SYM[a, b]
                     at[a, b] = u[AT + p, i, j, k]
-                    gtu[a, b] = g[G_GTU + p]
+                    gtu[a, b] = g[G_GTU + p, kk]
                     for c in range(3):
-                        chr_[c, a, b] = g[G_CHR + 6 * c + p]
+                        chr_[c, a, b] = g[G_CHR + 6 * c + p, kk]
             ric = 0.0
             atat = 0.0
             for a in range(3):
                 for b in range(3):
-                    ric += gtu[a, b] * g[G_RIC + SYM[a, b]]
+                    ric += gtu[a, b] * g[G_RIC + SYM[a, b], kk]
                     for c in range(3):
                         for m in range(3):
                             atat += gtu[a, c] * gtu[b, m] * at[a, b] * at[c, m]
@@ -432,18 +427,18 @@ def _constraints(u, i0, ns, lo, hi, d1s, geo, src, matter, out):
             out[0, i, j, k] = h
             inv_w = 1.0 / w
             for a in range(3):
-                m_i = -2.0 / 3.0 * d1[3 * K + a]
+                m_i = -2.0 / 3.0 * d1[3 * K + a, kk]
                 if matter:
                     m_i -= 2.0 * FOUR_PI * src[S_VEC + a, i, j, k]
                 for b in range(3):
                     for c in range(3):
                         # Dt_c At_ab = d_c At_ab - Gt^l_ca At_lb - Gt^l_cb At_al
-                        dat = d1[3 * (AT + SYM[a, b]) + c]
+                        dat = d1[3 * (AT + SYM[a, b]) + c, kk]
                         for m in range(3):
                             dat -= chr_[m, c, a] * at[m, b] + chr_[m, c, b] * at[a, m]
-                        m_i += gtu[b, c] * (dat - 3.0 * at[a, b] * d1[3 * W + c] * inv_w)
+                        m_i += gtu[b, c] * (dat - 3.0 * at[a, b] * d1[3 * W + c, kk] * inv_w)
                 out[1 + a, i, j, k] = m_i
-                out[4 + a, i, j, k] = u[GAM + a, i, j, k] - g[G_GD + a]
+                out[4 + a, i, j, k] = u[GAM + a, i, j, k] - g[G_GD + a, kk]
 
 
 class Workspace:
@@ -466,7 +461,7 @@ class Workspace:
         self.d1 = np.empty((s, nyi, 3 * NVAR, nzi))  # contiguous in k: passes 1a, 1b vectorise
         self.d2 = np.empty((s, nyi, 6 * NSECOND, nzi))
         self.adv = np.empty((s, nyi, NVAR, nzi))
-        self.geo = np.empty((s, nyi, nzi, NGEO))
+        self.geo = np.empty((s, nyi, NGEO, nzi))
         self.no_sources = np.zeros((NSOURCE, 1, 1, 1))
 
     def slabs(self):

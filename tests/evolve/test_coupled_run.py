@@ -52,6 +52,17 @@ def test_coupled_steps_keep_the_star_near_equilibrium(star, tmp_path):
     assert (tmp_path / "metric.nc").exists() and (tmp_path / "checkpoint.h5").exists()
 
 
+def test_constraint_norms_only_on_request(star, tmp_path):
+    """Without "constraints" in output.diagnostics a coupled step computes no constraint norms
+    (a Ricci pass over every level) but still records the mesh's minimum lapse."""
+    scene = load_scene(SCENE, [*SMALL, "scene.t_end=0.5",
+                               "output.diagnostics=['energy', 'baryon_number', 'con2prim']"])
+    run = CoupledRun.from_initial(scene, star, tmp_path)
+    run.run()
+    assert run.rows and all("H_L2" not in r and np.isfinite(r["min_lapse_mesh"])
+                            for r in run.rows)
+
+
 def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     def run(*args):
         return CliRunner().invoke(evolve.main, [SCENE, *SMALL, "output.checkpoint_every=0.5",
