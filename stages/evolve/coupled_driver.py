@@ -66,6 +66,10 @@ class CoupledRun(Run):
 
     @classmethod
     def _spacetime_for(cls, scene, star, layout, record, grid):
+        if scene["bssn"]["subcycling"]:
+            raise UserInputError("bssn.subcycling is for vacuum bssn scenes: the particles "
+                                 "share every stage with the metric, so a scene with particles "
+                                 "steps all levels together; set bssn.subcycling = false")
         if grid is not None:
             raise UserInputError("--grid gives the frozen metric of a cowling scene; a bssn "
                                  "scene starts from the star's TOV solution")

@@ -6,7 +6,9 @@ the time and step as root attributes), diagnostics.nc (time series: H, M and G n
 composite grid, H_max, min_lapse, and the ADM mass estimate for an isolated system or the
 error against the exact solution for the plane waves; with a [gw] table, psi4 modes on the
 extraction spheres as its group "psi4"), checkpoint.nc (the state, a grid file
-whose root attribute kind = "checkpoint"). A step that leaves a non-finite value anywhere stops
+whose root attribute kind = "checkpoint"). A step is the mesh's `advance`: with
+bssn.subcycling the coarsest level's courant dx_0, the finer levels catching up (a step cut
+short to land on an output time shortens every level's in proportion). A step that leaves a non-finite value anywhere stops
 the run; the checkpoint then holds the last good state.
 """
 
@@ -38,7 +40,8 @@ def bssn_params(scene):
                       eps_ko=b["dissipation"], harmonic_f=f, harmonic_n=n,
                       shift_gamma_coeff=b["shift_gamma_coeff"] if b["shift"] == "gamma-driver"
                       else 0.0, eta=b["eta"], advect_lapse=b["advect_lapse"],
-                      advect_shift=b["advect_shift"], boundary=b["boundary"])
+                      advect_shift=b["advect_shift"], boundary=b["boundary"],
+                      subcycling=b["subcycling"])
 
 
 def _check_scene(scene, layout):
@@ -163,7 +166,7 @@ class VacuumRun:
         if due and not (self.rows and self.rows[-1]["time"] == self.t):
             self.rows.append(self.diagnostics_row(dt))
             self._next_row = self.t + self.scene["output"]["diagnostics_every"]
-        new = self.system.step(self.u, dt)
+        new = self.system.advance(self.u, dt, t=self.t)
         if not np.all(np.isfinite(new)):
             bad = np.argwhere(~np.isfinite(new))[0]
             raise SimulationError(

@@ -116,7 +116,8 @@ SCHEMA = {
     "bssn": Table("the BSSN evolution of the metric (METHOD.md 5)", {
         "fd_order": Key("int", 4, "order of the centred finite differences", choices=(4, 6)),
         "integrator": Key("str", "rk4", "time integrator of the metric", choices=("rk4", "ssprk3")),
-        "courant": Key("float", 0.25, "dt / dx on the finest level", check=_gt(0)),
+        "courant": Key("float", 0.25, "dt / dx on the finest level (subcycled: on every level)",
+                       check=_gt(0)),
         "dissipation": Key("float", 0.2, "Kreiss-Oliger strength eps (SPHINCS_BSSN: 0.2)",
                            check=_ge(0)),
         "slicing": Key("str", "1+log", "lapse condition d_t alpha = -f alpha^n K: 1+log (f = 2, "
@@ -134,6 +135,9 @@ SCHEMA = {
                         "periodic box", choices=("radiative", "periodic")),
         "constraint_mask_radius": Key("length", 0.0, "constraint norms leave out r < this "
                                       "(a black hole's interior)", check=_ge(0)),
+        "subcycling": Key("bool", False, "Berger-Oliger time steps: each level at its own dt = "
+                          "courant dx_l, a step being the coarsest level's (vacuum scenes; "
+                          "false: every level at the finest level's dt)"),
     }, needed_when=("scene.spacetime", ("bssn",))),
     "vacuum": Table("vacuum initial data of a metric-only bssn scene (no particles)", {
         "data": Key("str", REQUIRED, "noise: Minkowski plus noise; linear_wave, gauge_wave: "
@@ -468,7 +472,8 @@ def check_scene(path, overrides=()):
                  if b["shift"] == "gamma-driver" else "zero shift")
         lines.append(f"bssn: {b['fd_order']}th-order differences, {b['integrator']} at courant "
                      f"{b['courant']:g}, Kreiss-Oliger {b['dissipation']:g}, {b['slicing']} "
-                     f"slicing, {shift}, {b['boundary']} boundary")
+                     f"slicing, {shift}, {b['boundary']} boundary"
+                     + (", subcycled in time" if b["subcycling"] else ""))
     if "vacuum" in scene:
         v = scene["vacuum"]
         what = {"puncture": f"mass {v['mass']:g}, {v['lapse']} lapse",

@@ -1,9 +1,10 @@
 """BSSN time evolution on the nested mesh: one time step for all levels (METHOD.md 4, 5.5).
 
 State: one array u (levels, NVAR, nx, ny, nz) (stages.spacetime.mesh). A step of RK4 or
-SSP-RK3 evaluates the right-hand side of every level (stages.spacetime.bssn_rhs, with
-Kreiss-Oliger dissipation), the coarsest level's outer ghosts by the radiative condition
-(stages.spacetime.boundary) unless the box is periodic, and after each substep
+SSP-RK3 (stages.spacetime.rk) evaluates the right-hand side of every level
+(stages.spacetime.bssn_rhs, with Kreiss-Oliger dissipation), the coarsest level's outer ghosts
+by the radiative condition (stages.spacetime.boundary) unless the box is periodic, and after
+each substep
 
   1. enforces det gt = 1 and tr At = 0 on every point (bssn_vars.enforce_constraints);
   2. fills ghosts level by level, coarse to fine: periodic or mirror fills on level 0, then on
@@ -12,6 +13,11 @@ Kreiss-Oliger dissipation), the coarsest level's outer ghosts by the radiative c
 
 After the step, each fine level's interior is restricted (2^3 average) onto the coarse points
 it covers, finest first, and the ghosts are filled again. dt = courant * dx_finest.
+
+With params.subcycling, `advance` steps the levels Berger-Oliger fashion instead, each at its
+own dt_l = courant * dx_l, the finer ones interpolated in time at their refinement boundaries
+(stages.spacetime.subcycling); the driver's step is then the coarsest level's. `advance` is
+what drivers call ("advance the mesh to t + dt"); `step` is the step of all levels together.
 
 The step is the method of lines on centred differences; its Courant bound (stable_courant)
 follows from the largest eigenvalue of the first-derivative stencil along the grid diagonal,
@@ -23,9 +29,7 @@ the gauge speed sqrt(f) of 1+log slicing.
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
-from numba import prange
 
 from stages.errors import UserInputError
 from stages.spacetime import bssn_rhs
@@ -33,13 +37,14 @@ from stages.spacetime import bssn_vars as bv
 from stages.spacetime.boundary import radiative_rhs, speeds
 from stages.spacetime.mesh import tensor_parity
 from stages.spacetime.refinement import (
-    fill_fine_ghosts,
     fill_mirror_ghosts,
     fill_periodic_ghosts,
+    prolong_ghosts,
     restrict,
 )
+from stages.spacetime.rk import integrate
+from stages.spacetime.subcycling import BergerOliger
 
-INTEGRATORS = ("rk4", "ssprk3")
 BOUNDARIES = ("radiative", "periodic")
 # reach of each integrator along the imaginary axis; spectral radius of the centred first
 # derivative of each order, max over theta of |sum_m c_m sin(m theta)|
@@ -47,22 +52,6 @@ _IMAGINARY_REACH = {"rk4": 2.0 * math.sqrt(2.0), "ssprk3": math.sqrt(3.0)}
 _D1_RADIUS = {4: 1.3722, 6: 1.5861}
 
 PARITY = tensor_parity(bv.BSSN_FIELDS)
-
-
-@numba.njit(cache=True, parallel=True)
-def _rk4_update(u, k, acc, stage, w, c):
-    """acc += w k and stage = u + c k, in one pass over the flat arrays (c = 0: acc only)."""
-    for i in prange(u.size):
-        acc[i] += w * k[i]
-        if c != 0.0:
-            stage[i] = u[i] + c * k[i]
-
-
-@numba.njit(cache=True, parallel=True)
-def _ssp_update(u, y, k, a, b, dt, out):
-    """out = a u + b (y + dt k) over the flat arrays (out may be y)."""
-    for i in prange(u.size):
-        out[i] = a * u[i] + b * (y[i] + dt * k[i])
 
 
 @dataclass(frozen=True)
@@ -78,6 +67,7 @@ class BSSNParams:
     advect_lapse: bool = False
     advect_shift: bool = False
     boundary: str = "radiative"
+    subcycling: bool = False  # Berger-Oliger: each level at its own dt_l = courant dx_l
 
     @property
     def max_speed(self):
@@ -116,40 +106,62 @@ class BSSNEvolution:
         self.workspace = bssn_rhs.Workspace(layout.shape, layout.ghost)  # all levels share it
         self.speed = speeds(params.harmonic_f)
         self._scratch = None
+        self._subcycler = None
 
     @property
     def dt(self):
-        return self.params.courant * self.layout.dx(self.layout.levels - 1)
+        """The driver's step: courant dx of the finest level, or with subcycling of the
+        coarsest (each finer level then takes its own courant dx_l)."""
+        level = 0 if self.params.subcycling else self.layout.levels - 1
+        return self.params.courant * self.layout.dx(level)
+
+    def fill_level_ghosts(self, level_data, level, coarse=None):
+        """One level's ghosts (NVAR, nx, ny, nz): level 0's periodic images, the outer shell of
+        a finer level by prolongation of `coarse` (the level below at this level's time; None
+        leaves the shell alone), then the mirror images."""
+        lay = self.layout
+        if level == 0 and self.params.boundary == "periodic":
+            fill_periodic_ghosts(level_data, lay.ghost)
+        if coarse is not None:
+            prolong_ghosts(coarse, level_data, lay, level)
+        fill_mirror_ghosts(level_data, lay, PARITY)
 
     def fill_ghosts(self, u):
-        lay = self.layout
-        for level in range(lay.levels):
-            if level == 0 and self.params.boundary == "periodic":
-                fill_periodic_ghosts(u[0], lay.ghost)
-            if level > 0:
-                fill_fine_ghosts(u, lay, level)
-            fill_mirror_ghosts(u[level], lay, PARITY)
+        for level in range(self.layout.levels):
+            self.fill_level_ghosts(u[level], level, u[level - 1] if level else None)
 
     def finish_substep(self, u):
         for level in range(self.layout.levels):
             bv.enforce_constraints(u[level])
         self.fill_ghosts(u)
 
+    def _interior_rate(self, y, level, out, sources):
+        """d_t of one level on its interior points, and on level 0's outer ghosts by the
+        radiative condition."""
+        p = self.params
+        bssn_rhs.rhs(y, self.layout.dx(level), p.fd_order, p.eta, p.eps_ko, sources, out,
+                     harmonic_f=p.harmonic_f, harmonic_n=p.harmonic_n,
+                     shift_gamma_coeff=p.shift_gamma_coeff, advect_lapse=p.advect_lapse,
+                     advect_shift=p.advect_shift, ghost=self.layout.ghost,
+                     workspace=self.workspace)
+        if level == 0 and p.boundary == "radiative":
+            radiative_rhs(y, out, self.layout, self.speed)
+
+    def level_rate(self, y, level, out, sources=None):
+        """d_t of one level y into out, its periodic and mirror ghosts filled as the state's; a
+        finer level's outer shell is left alone (its stages take it from the level below)."""
+        self._interior_rate(y, level, out, sources)
+        self.fill_level_ghosts(out, level)
+        return out
+
     def rhs(self, u, out, sources=None):
         """d_t u on every level into out, ghosts included: level 0's outer ghosts by the
         radiative condition, the others filled as the state's are (mirror images, prolongation
         of the coarser level's rate), so that the rate is a grid function like u and can be
         interpolated to the particles near a symmetry plane or a level's edge."""
-        p = self.params
         for level in range(self.layout.levels):
-            bssn_rhs.rhs(u[level], self.layout.dx(level), p.fd_order, p.eta, p.eps_ko,
-                         None if sources is None else sources[level], out[level],
-                         harmonic_f=p.harmonic_f, harmonic_n=p.harmonic_n,
-                         shift_gamma_coeff=p.shift_gamma_coeff, advect_lapse=p.advect_lapse,
-                         advect_shift=p.advect_shift, ghost=self.layout.ghost,
-                         workspace=self.workspace)
-        if p.boundary == "radiative":
-            radiative_rhs(u[0], out[0], self.layout, self.speed)
+            self._interior_rate(u[level], level, out[level],
+                                None if sources is None else sources[level])
         self.fill_ghosts(out)
         return out
 
@@ -159,31 +171,26 @@ class BSSNEvolution:
         return self._scratch
 
     def step(self, u, dt, sources=None):
-        """u advanced by dt (a new array; u is untouched)."""
+        """Every level advanced together by dt (a new array; u is untouched); sources
+        (levels, NSOURCE, ...) or None, held over the step."""
         k, stage, acc = self._buffers(u)
-        uf, kf, sf, af = (a.reshape(-1) for a in (u, k, stage, acc))  # flat views
-        if self.params.integrator == "rk4":
-            np.copyto(acc, u)
-            src = u
-            for weight, reach in ((1 / 6, 0.5), (1 / 3, 0.5), (1 / 3, 1.0), (1 / 6, 0.0)):
-                self.rhs(src, k, sources)
-                # acc collects the weighted slopes; stage is the next one's state u + reach dt k
-                _rk4_update(uf, kf, af, sf, weight * dt, reach * dt)
-                if reach:
-                    self.finish_substep(stage)
-                    src = stage
-            new = acc.copy()
-        else:  # SSP-RK3, Shu & Osher 1988
-            self.rhs(u, k, sources)
-            _ssp_update(uf, uf, kf, 0.0, 1.0, dt, sf)
-            self.finish_substep(stage)
-            self.rhs(stage, k, sources)
-            _ssp_update(uf, sf, kf, 0.75, 0.25, dt, sf)
-            self.finish_substep(stage)
-            self.rhs(stage, k, sources)
-            new = np.empty_like(u)
-            _ssp_update(uf, sf, kf, 1.0 / 3.0, 2.0 / 3.0, dt, new.reshape(-1))
+        new = integrate(self.params.integrator, u, dt,
+                        lambda y, s, out: self.rhs(y, out, sources),
+                        lambda y, s: self.finish_substep(y), (k,) * 4, stage, acc)
         for level in range(self.layout.levels - 1, 0, -1):
             restrict(new, self.layout, level)
         self.finish_substep(new)
         return new
+
+    def advance(self, u, dt, t=0.0, sources=None):
+        """The mesh from t to t + dt (a new array; u is untouched): `step`, or with subcycling
+        one step of the coarsest level with the finer ones catching up. sources: None, per
+        level (levels, NSOURCE, ...), or a callable (level, time) -> (NSOURCE, ...) that
+        subcycling calls at each stage's time (unsubcycled: once, at t)."""
+        if not self.params.subcycling:
+            if callable(sources):
+                sources = [sources(level, t) for level in range(self.layout.levels)]
+            return self.step(u, dt, sources)
+        if self._subcycler is None:
+            self._subcycler = BergerOliger(self)
+        return self._subcycler.advance(u, dt, t, sources)

@@ -82,8 +82,12 @@ def _ghost_blocks(layout, level):
 def fill_fine_ghosts(data, layout, level):
     """Outer ghost shell of `level` (faces that are not mirror planes) from level - 1: the
     cubic prolongation evaluated only on the shell, face block by face block."""
-    coarse = data[level - 1]
-    fine = data[level]
+    prolong_ghosts(data[level - 1], data[level], layout, level)
+
+
+def prolong_ghosts(coarse, fine, layout, level):
+    """fill_fine_ghosts from a coarse level array (nvar, nx, ny, nz) given apart from the
+    mesh's array: the coarse level at another time (subcycling's time interpolation)."""
     for rows, cols, mats in _ghost_blocks(layout, level):
         t = coarse[:, cols[0], cols[1], cols[2]]
         t = np.tensordot(mats[0], t, axes=([1], [1]))  # (fx, v, cy, cz)

@@ -47,9 +47,11 @@ def test_gauge_wave_outputs_and_convergence(tmp_path):
     assert all(run["stable"] for run in rep["runs"]) and (tmp_path / "c.png").stat().st_size > 0
 
 
-def test_restart_continues_exactly(tmp_path):
+@pytest.mark.parametrize("subcycling", ["false", "true"])
+def test_restart_continues_exactly(tmp_path, subcycling):
     straight, split = tmp_path / "straight", tmp_path / "split"
-    base = [PUNCTURE, *SMALL_PUNCTURE, "output.checkpoint_every=0.5", "output.snapshot_every=1.0"]
+    base = [PUNCTURE, *SMALL_PUNCTURE, "output.checkpoint_every=0.5", "output.snapshot_every=1.0",
+            f"bssn.subcycling={subcycling}"]
     assert invoke(evolve, [*base, "scene.t_end=1.0", "--out", str(straight)]).exit_code == 0
     assert invoke(evolve, [*base, "scene.t_end=0.5", "--out", str(split)]).exit_code == 0
     r = invoke(evolve, [*base, "scene.t_end=1.0", "--out", str(split), "--restart"])
@@ -61,6 +63,28 @@ def test_restart_continues_exactly(tmp_path):
         assert np.array_equal(da["time"].values, db["time"].values)
         assert np.allclose(da["H_L2"].values, db["H_L2"].values, rtol=1e-12, atol=0)
         assert abs(da["adm_mass"].values[-1] - 1.0) < 0.03
+
+
+def test_subcycled_run_steps_at_the_coarsest_levels_dt_and_lands_on_output_times(tmp_path):
+    """bssn.subcycling = true: a step is courant dx_0 (0.25 x 2.0 on this mesh), cut short to
+    land on the snapshot at 0.7 and on t_end, and the run ends where the unsubcycled
+    one does, its constraints within 5 %."""
+    out = {}
+    for on in ("false", "true"):
+        out[on] = tmp_path / on
+        r = invoke(evolve, [PUNCTURE, *SMALL_PUNCTURE, f"bssn.subcycling={on}", "scene.t_end=1.0",
+                            "output.snapshot_every=0.7", "--out", str(out[on])])
+        assert r.exit_code == 0, r.output
+    assert "subcycled in time" in invoke(evolve, [PUNCTURE, "bssn.subcycling=true",
+                                                   "--check-config"]).output
+    times = [float(read_grid(p)[3]["time"]) for p in sorted(out["true"].glob("grid_*.nc"))]
+    assert times == pytest.approx([0.0, 0.7])
+    with xr.open_dataset(out["true"] / "diagnostics.nc") as sub, \
+            xr.open_dataset(out["false"] / "diagnostics.nc") as plain:
+        assert sub["time"].values == pytest.approx([0.0, 0.5, 0.7, 1.0])
+        assert sub["dt"].values[:-1] == pytest.approx([0.5, 0.2, 0.3])
+        assert plain["dt"].values[0] == pytest.approx(0.25 * 2.0 / 4)  # the finest level's
+        assert abs(sub["H_L2"].values[-1] / plain["H_L2"].values[-1] - 1.0) < 0.05
 
 
 def test_a_failing_step_stops_with_a_finite_checkpoint(tmp_path):
