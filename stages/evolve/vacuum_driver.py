@@ -8,8 +8,8 @@ error against the exact solution for the plane waves; with a [gw] table, psi4 mo
 extraction spheres as its group "psi4"), checkpoint.nc (the state, a grid file
 whose root attribute kind = "checkpoint"). A step is the mesh's `advance`: with
 bssn.subcycling the coarsest level's courant dx_0, the finer levels catching up (a step cut
-short to land on an output time shortens every level's in proportion). A step that leaves a non-finite value anywhere stops
-the run; the checkpoint then holds the last good state.
+short to land on an output time shortens every level's in proportion). A step that leaves a
+non-finite value anywhere stops the run; the checkpoint then holds the last good state.
 """
 
 import time
