@@ -31,9 +31,10 @@ from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
-from stages.spacetime.bssn_evolution import BSSNEvolution, ssp_update
+from stages.spacetime.bssn_evolution import BSSNEvolution
 from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.refinement import restrict
+from stages.spacetime.rk import ssp_update
 from stages.spacetime.tov_metric import tov_bssn
 
 # The outer boundary's radiative condition assumes vacuum with 1/r fall-off: keep it at least
@@ -68,6 +69,10 @@ class CoupledRun(Run):
 
     @classmethod
     def _spacetime_for(cls, scene, star, layout, record, grid):
+        if scene["bssn"]["subcycling"]:
+            raise UserInputError("bssn.subcycling is for vacuum bssn scenes: the particles "
+                                 "share every stage with the metric, so a scene with particles "
+                                 "steps all levels together; set bssn.subcycling = false")
         if grid is not None:
             raise UserInputError("--grid gives the frozen metric of a cowling scene; a bssn "
                                  "scene starts from the star's TOV solution")

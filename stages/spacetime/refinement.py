@@ -136,8 +136,14 @@ def fill_fine_ghosts(data, layout, level):
     """Outer ghost shell of `level` (faces that are not mirror planes) from level - 1: the
     cubic prolongation evaluated only on the shell, face slab by face slab, with each axis's
     4-point band (a numba kernel; the dense per-axis matrices of `prolong` cost 8x more here)."""
+    prolong_ghosts(data[level - 1], data[level], layout, level)
+
+
+def prolong_ghosts(coarse, fine, layout, level):
+    """fill_fine_ghosts from a coarse level array (nvar, nx, ny, nz) given apart from the
+    mesh's array: the coarse level at another time (subcycling's time interpolation)."""
     col, wt = _stencils(layout, level)
-    _prolong_boxes(data[level - 1], data[level], _ghost_faces(layout, level), col, wt)
+    _prolong_boxes(np.ascontiguousarray(coarse), fine, _ghost_faces(layout, level), col, wt)
 
 
 def restrict(data, layout, level):
