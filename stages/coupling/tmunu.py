@@ -35,7 +35,7 @@ from stages.coupling import lre_mood
 from stages.physics import metric as mt
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.mesh import tensor_parity
-from stages.spacetime.refinement import fill_fine_ghosts, fill_mirror_ghosts
+from stages.spacetime.refinement import fill_fine_ghosts, fill_mirror_ghosts, restrict
 
 TMUNU_FIELDS = ("T_tt", "T_tx", "T_ty", "T_tz", "T_xx", "T_xy", "T_xz", "T_yy", "T_yz", "T_zz")
 PARITY = tensor_parity(TMUNU_FIELDS)  # 't' is no axis letter: only spatial indices flip
@@ -120,8 +120,10 @@ def folded(layout, pos, values, volume, h):
 def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kernel=None):
     """(levels, 10, nx, ny, nz) T_munu on every level and the summed MOOD counters.
 
-    The LRE-MOOD fit runs at the interior points only: the BSSN right-hand side and the
-    constraints use the sources there, and a level's ghosts are filled as the metric's are
+    The LRE-MOOD fit runs at the interior points only, and only where no finer level's
+    interior covers them: the BSSN right-hand side and the constraints use the sources there;
+    covered points take the average of their 2^3 children (restriction, counted as
+    "restricted"), and a level's ghosts are filled as the metric's are
     (the coarser level's values prolonged, then mirror images with each component's parity;
     level 0's outer ghosts, in vacuum by the mesh's fit check, stay 0). On the tov-dynamic mesh
     the ghosts were 60 % of the points with matter. full_set: the particles fill the whole
@@ -134,27 +136,33 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
         pos, vals, vol, hh = folded(layout, pos, vals, vol, hh)
     pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
     # every level's interior points in one LRE-MOOD call: one tree and one pass for the mesh;
-    # only the points some particle reaches are fitted (the others are vacuum, exactly 0)
+    # fitted are the points that some particle reaches (the others are vacuum, exactly 0) and
+    # that no finer level covers (those take the average of their 2^3 children below, as the
+    # metric does after a step: the sources where the mesh evolves them, and where a finer
+    # level holds the matter they agree with it)
     points = interior_points(layout)
     origin, dx, _ = layout.meta()
     g = layout.ghost
     reached = np.zeros((layout.levels, *(n - 2 * g for n in layout.shape)), dtype=np.bool_)
     _mark_reached(pos, hh, origin + g * dx[:, None], dx, reached)
-    reached = reached.reshape(-1)
+    covered = covered_points(layout)
+    fit = (reached & ~covered).reshape(-1)
     est = np.zeros((len(points), vals.shape[1]))
-    if not reached.any():  # keep one point so that the counters have their keys
-        reached[0] = True
-    est[reached], _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points[reached],
-                                                    p_max=p_max, positive=(0,),
-                                                    fill_kernel=sph_kernel)
-    skipped = len(points) - int(np.count_nonzero(reached))
-    totals["points"] += skipped
+    if not fit.any():  # keep one point so that the counters have their keys
+        fit[np.argmin(covered.reshape(-1))] = True
+    est[fit], _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points[fit], p_max=p_max,
+                                                positive=(0,), fill_kernel=sph_kernel)
+    totals["restricted"] = int(np.count_nonzero(covered))
+    skipped = len(points) - totals["restricted"] - int(np.count_nonzero(fit))
+    totals["points"] += skipped + totals["restricted"]
     totals["vacuum"] += skipped
     inner = tuple(layout.interior(d) for d in range(3))
     out = layout.empty(10)
     n_inner = [s.stop - s.start for s in inner]
     out[(slice(None), slice(None), *inner)] = \
         est.T.reshape(10, layout.levels, *n_inner).swapaxes(0, 1)
+    for level in range(layout.levels - 1, 0, -1):
+        restrict(out, layout, level)
     for level in range(layout.levels):
         if level > 0:
             fill_fine_ghosts(out, layout, level)
@@ -172,6 +180,22 @@ def interior_points(layout):
                              for level in range(layout.levels)])
     points.flags.writeable = False
     return points
+
+
+@functools.lru_cache(maxsize=8)
+def covered_points(layout):
+    """(levels, interior points per axis) True at the interior points of a level that lie in
+    the next finer level's interior: the points that restriction overwrites (read-only)."""
+    g = layout.ghost
+    out = np.zeros((layout.levels, *(n - 2 * g for n in layout.shape)), dtype=np.bool_)
+    for level in range(layout.levels - 1):
+        r = layout.half_width(level + 1)
+        x, y, z = (np.abs(c[tuple(layout.interior(d) if e == d else slice(None)
+                                  for e in range(3))]) < r
+                   for d, c in enumerate(layout.coordinates(level)))
+        out[level] = x & y & z
+    out.flags.writeable = False
+    return out
 
 
 @numba.njit(cache=True, parallel=True)

@@ -170,92 +170,106 @@ def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
     for line in prange(ns * nyi):
         ii = line // nyi
         jj = line - ii * nyi
-        i = i0 + ii
-        j = lo[1] + jj
-        gt = np.empty((3, 3))
-        gtu = np.empty((3, 3))
-        dgt = np.empty((3, 3, 3))  # dgt[i, j, k] = d_k gt_ij
-        gl = np.empty((3, 3, 3))  # Gt_ijk = (d_k gt_ij + d_j gt_ik - d_i gt_jk) / 2
-        chr_ = np.empty((3, 3, 3))  # Gt^i_jk
-        gd = np.empty(3)
-        dw = np.empty(3)
-        ddw = np.empty((3, 3))
-        d1, d2, g = d1s[ii, jj], d2s[ii, jj], geo[ii, jj]  # (component, k) rows of the line
-        for kk in range(nzi):
+        _geometry_line(u, i0 + ii, lo[1] + jj, nzi, d1s[ii, jj], d2s[ii, jj], geo[ii, jj],
+                       np.empty((_NGEO_TMP, nzi)))
+
+
+# line scratch of pass 2: Gt_a(bc) (18 rows, 6 a + pair), Dt_a Dt_b W (6), the two W scalars
+_T_GL, _T_DDW, _T_LAPW, _T_DW2, _T_ACC = 0, 18, 24, 25, 26
+_NGEO_TMP = 27
+# weight of a symmetric pair in a full contraction (off-diagonal pairs appear twice)
+PW = np.array([1.0, 2.0, 2.0, 1.0, 2.0, 1.0])
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _geometry_line(u, i, j, n, d1, d2, g, t):
+    """Pass 2 on one line, term by term with the points of the line innermost (every k loop is
+    a short vectorisable sweep over rows of d1, d2, g and the scratch t)."""
+    for kk in range(n):  # gt^ij
+        k = GHOST + kk
+        g00, g01, g02 = u[GT, i, j, k], u[GT + 1, i, j, k], u[GT + 2, i, j, k]
+        g11, g12, g22 = u[GT + 3, i, j, k], u[GT + 4, i, j, k], u[GT + 5, i, j, k]
+        c00 = g11 * g22 - g12 * g12
+        c01 = g02 * g12 - g01 * g22
+        c02 = g01 * g12 - g02 * g11
+        r = 1.0 / (g00 * c00 + g01 * c01 + g02 * c02)
+        g[G_GTU, kk] = c00 * r
+        g[G_GTU + 1, kk] = c01 * r
+        g[G_GTU + 2, kk] = c02 * r
+        g[G_GTU + 3, kk] = (g00 * g22 - g02 * g02) * r
+        g[G_GTU + 4, kk] = (g01 * g02 - g00 * g12) * r
+        g[G_GTU + 5, kk] = (g00 * g11 - g01 * g01) * r
+    for a in range(3):  # Gt_abc = (d_c gt_ab + d_b gt_ac - d_a gt_bc) / 2
+        for p in range(6):
+            b, c = PA[p], PB[p]
+            r1 = 3 * (GT + SYM[a, b]) + c
+            r2 = 3 * (GT + SYM[a, c]) + b
+            r3 = 3 * (GT + p) + a
+            row = _T_GL + 6 * a + p
+            for kk in range(n):
+                t[row, kk] = 0.5 * (d1[r1, kk] + d1[r2, kk] - d1[r3, kk])
+    for c in range(3):  # Gt^c_p = gt^cm Gt_mp
+        u0, u1, u2 = G_GTU + SYM[c, 0], G_GTU + SYM[c, 1], G_GTU + SYM[c, 2]
+        for p in range(6):
+            row = G_CHR + 6 * c + p
+            for kk in range(n):
+                g[row, kk] = (g[u0, kk] * t[_T_GL + p, kk] + g[u1, kk] * t[_T_GL + 6 + p, kk]
+                              + g[u2, kk] * t[_T_GL + 12 + p, kk])
+    for a in range(3):  # Gd^a = gt^p Gt^a_p
+        row = G_GD + a
+        for kk in range(n):
+            g[row, kk] = 0.0
+        for p in range(6):
+            for kk in range(n):
+                g[row, kk] += PW[p] * g[G_GTU + p, kk] * g[G_CHR + 6 * a + p, kk]
+    for p in range(6):  # Dt_a Dt_b W and the contractions of the W terms
+        for kk in range(n):
+            t[_T_DDW + p, kk] = (d2[6 * Q_W + p, kk]
+                                 - g[G_CHR + p, kk] * d1[3 * W, kk]
+                                 - g[G_CHR + 6 + p, kk] * d1[3 * W + 1, kk]
+                                 - g[G_CHR + 12 + p, kk] * d1[3 * W + 2, kk])
+    for kk in range(n):
+        t[_T_LAPW, kk] = 0.0
+        t[_T_DW2, kk] = 0.0
+    for p in range(6):
+        a, b = PA[p], PB[p]
+        for kk in range(n):
+            t[_T_LAPW, kk] += PW[p] * g[G_GTU + p, kk] * t[_T_DDW + p, kk]
+            t[_T_DW2, kk] += PW[p] * g[G_GTU + p, kk] * d1[3 * W + a, kk] * d1[3 * W + b, kk]
+    for p in range(6):  # W^2 R_ij (module doc)
+        a, b = PA[p], PB[p]
+        acc = _T_ACC
+        for kk in range(n):
+            t[acc, kk] = 0.0
+        for q in range(6):
+            for kk in range(n):
+                t[acc, kk] -= 0.5 * PW[q] * g[G_GTU + q, kk] * d2[6 * (Q_GT + p) + q, kk]
+        for c in range(3):
+            ga, gb = GT + SYM[c, a], GT + SYM[c, b]
+            da, db = 3 * (GAM + c) + a, 3 * (GAM + c) + b
+            la, lb = _T_GL + 6 * a + SYM[b, c], _T_GL + 6 * b + SYM[a, c]
+            for kk in range(n):
+                k = GHOST + kk
+                # gt_k(i d_j) Gt^k with the evolved Gt^k; Gd^k Gt_(ij)k
+                t[acc, kk] += 0.5 * (u[ga, i, j, k] * d1[db, kk] + u[gb, i, j, k] * d1[da, kk]
+                                     + g[G_GD + c, kk] * (t[la, kk] + t[lb, kk]))
+            for l in range(3):
+                for m in range(3):
+                    lm = G_GTU + SYM[l, m]
+                    x1, y1 = G_CHR + 6 * c + SYM[l, a], _T_GL + 6 * b + SYM[c, m]
+                    x2, y2 = G_CHR + 6 * c + SYM[l, b], _T_GL + 6 * a + SYM[c, m]
+                    x3, y3 = G_CHR + 6 * c + SYM[a, m], _T_GL + 6 * c + SYM[l, b]
+                    for kk in range(n):
+                        t[acc, kk] += g[lm, kk] * (g[x1, kk] * t[y1, kk] + g[x2, kk] * t[y2, kk]
+                                                   + g[x3, kk] * t[y3, kk])
+        row = G_RIC + p
+        gab = GT + p
+        for kk in range(n):
             k = GHOST + kk
             w = u[W, i, j, k]
-            for a in range(3):
-                dw[a] = d1[3 * W + a, kk]
-                for b in range(3):
-                    p = SYM[a, b]
-                    gt[a, b] = u[GT + p, i, j, k]
-                    ddw[a, b] = d2[6 * Q_W + p, kk]
-                    for c in range(3):
-                        dgt[a, b, c] = d1[3 * (GT + p) + c, kk]
-            c00 = gt[1, 1] * gt[2, 2] - gt[1, 2] * gt[1, 2]
-            c01 = gt[0, 2] * gt[1, 2] - gt[0, 1] * gt[2, 2]
-            c02 = gt[0, 1] * gt[1, 2] - gt[0, 2] * gt[1, 1]
-            r = 1.0 / (gt[0, 0] * c00 + gt[0, 1] * c01 + gt[0, 2] * c02)
-            gtu[0, 0] = c00 * r
-            gtu[0, 1] = gtu[1, 0] = c01 * r
-            gtu[0, 2] = gtu[2, 0] = c02 * r
-            gtu[1, 1] = (gt[0, 0] * gt[2, 2] - gt[0, 2] * gt[0, 2]) * r
-            gtu[1, 2] = gtu[2, 1] = (gt[0, 1] * gt[0, 2] - gt[0, 0] * gt[1, 2]) * r
-            gtu[2, 2] = (gt[0, 0] * gt[1, 1] - gt[0, 1] * gt[0, 1]) * r
-            for a in range(3):
-                for b in range(3):
-                    for c in range(3):
-                        gl[a, b, c] = 0.5 * (dgt[a, b, c] + dgt[a, c, b] - dgt[b, c, a])
-            for a in range(3):
-                for b in range(3):
-                    for c in range(3):
-                        s = 0.0
-                        for m in range(3):
-                            s += gtu[a, m] * gl[m, b, c]
-                        chr_[a, b, c] = s
-            for a in range(3):
-                s = 0.0
-                for b in range(3):
-                    for c in range(3):
-                        s += gtu[b, c] * chr_[a, b, c]
-                gd[a] = s
-            # W parts: Dt_k Dt_l W and |dW|^2 contracted with gt^kl
-            lap_w = 0.0
-            dw2 = 0.0
-            for a in range(3):
-                for b in range(3):
-                    ddw_cov = ddw[a, b]
-                    for c in range(3):
-                        ddw_cov -= chr_[c, a, b] * dw[c]
-                    lap_w += gtu[a, b] * ddw_cov
-                    dw2 += gtu[a, b] * dw[a] * dw[b]
-            for p in range(6):
-                a = PA[p]
-                b = PB[p]
-                g[G_GTU + p, kk] = gtu[a, b]
-                for c in range(3):
-                    g[G_CHR + 6 * c + p, kk] = chr_[c, a, b]
-                rt = 0.0
-                for l in range(3):
-                    for m in range(3):
-                        rt -= 0.5 * gtu[l, m] * d2[6 * (Q_GT + p) + SYM[l, m], kk]
-                for c in range(3):
-                    # gt_k(i d_j) Gt^k with the evolved Gt^k; Gd^k Gt_(ij)k
-                    rt += 0.5 * (gt[c, a] * d1[3 * (GAM + c) + b, kk]
-                                 + gt[c, b] * d1[3 * (GAM + c) + a, kk])
-                    rt += 0.5 * gd[c] * (gl[a, b, c] + gl[b, a, c])
-                    for l in range(3):
-                        for m in range(3):
-                            rt += gtu[l, m] * (chr_[c, l, a] * gl[b, c, m]
-                                               + chr_[c, l, b] * gl[a, c, m]
-                                               + chr_[c, a, m] * gl[c, l, b])
-                ddw_cov = ddw[a, b]
-                for c in range(3):
-                    ddw_cov -= chr_[c, a, b] * dw[c]
-                g[G_RIC + p, kk] = (w * w * rt + w * (ddw_cov + gt[a, b] * lap_w)
-                                - 2.0 * gt[a, b] * dw2)
-            for a in range(3):
-                g[G_GD + a, kk] = gd[a]
+            gt_ab = u[gab, i, j, k]
+            g[row, kk] = (w * w * t[acc, kk] + w * (t[_T_DDW + p, kk] + gt_ab * t[_T_LAPW, kk])
+                          - 2.0 * gt_ab * t[_T_DW2, kk])
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FAST)

@@ -10,6 +10,7 @@ from stages.physics.eos import make_eos
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.bssn_evolution import BSSNEvolution, BSSNParams
 from stages.spacetime.mesh import MeshLayout
+from stages.spacetime.refinement import restrict
 from stages.spacetime.tov_metric import tov_adm_fields, tov_bssn, tov_tmunu
 from tests.physics.test_metric import four_metric, random_metric
 
@@ -163,11 +164,11 @@ def test_the_metric_rate_does_not_read_the_sources_at_ghost_points():
     assert not np.array_equal(system.rhs(u, np.zeros_like(u), changed), k)
 
 
-def test_only_reached_points_are_fitted_and_nothing_else_changes():
-    """map_to_mesh fits only the interior points within some particle's kernel support: its
-    result equals LRE-MOOD run at every interior point of every level, to the last bit, and
-    so do its counters (the skipped points are counted as vacuum), for a ball off centre on a
-    bitant mesh whose finest level holds it only in part."""
+def test_only_reached_uncovered_points_are_fitted_and_covered_ones_restricted():
+    """map_to_mesh fits only the interior points within some particle's kernel support that no
+    finer level covers: there its result equals LRE-MOOD run at every interior point, to the
+    last bit; the covered points hold the 2^3 average of the finer level (a ball off centre on
+    a bitant mesh whose finest level holds it only in part), and the counters add up."""
     rng = np.random.default_rng(7)
     lay = MeshLayout(levels=3, points=16, outer=16.0, symmetry="bitant")
     pos = _ball(rng, 3000, 2.5) + np.array([3.0, -1.0, 0.5])
@@ -177,9 +178,18 @@ def test_only_reached_points_are_fitted_and_nothing_else_changes():
     h = np.full(m, 0.45)
     grid, counts = tm.map_to_mesh(lay, pos, T, vol, h)
     p, v, vl, hh = tm.with_mirror_images(lay, pos, T, vol, h)
-    est, _, ref = lre_mood.map_to_level(p, v, vl, hh, tm.interior_points(lay), positive=(0,))
+    est, order, _ = lre_mood.map_to_level(p, v, vl, hh, tm.interior_points(lay), positive=(0,))
     inner = tuple(lay.interior(d) for d in range(3))
     got = grid[(slice(None), slice(None), *inner)].swapaxes(0, 1).reshape(10, -1).T
-    np.testing.assert_array_equal(got, est)
-    assert counts == ref
-    assert 0 < counts["vacuum"] < counts["points"]
+    covered = tm.covered_points(lay).reshape(-1)
+    np.testing.assert_array_equal(got[~covered], est[~covered])
+    for level in (2, 1):  # the covered points are the children's average
+        want = grid.copy()
+        restrict(want, lay, level)
+        np.testing.assert_array_equal(want[level - 1], grid[level - 1])
+    assert np.abs(got[covered]).max() > 0.5  # the ball is in the covered part too
+    fitted = ~covered & (order >= 0)
+    assert counts["points"] == len(covered) and counts["restricted"] == covered.sum()
+    assert counts["vacuum"] + sum(counts[f"order_{q}"] for q in range(5)) + \
+        counts["restricted"] == counts["points"]
+    assert sum(counts[f"order_{q}"] for q in range(5)) == fitted.sum()

@@ -43,11 +43,13 @@ def test_coupled_steps_keep_the_star_near_equilibrium(star, tmp_path):
     assert np.abs(lapse / lapse[0] - 1).max() < 1e-3
     assert abs(lapse[0] / alpha_c - 1) < 0.02  # the mesh point nearest the centre
     counts = run.mapping
-    assert counts["vacuum"] + sum(counts[f"order_{p}"] for p in range(5)) == counts["points"]
+    assert counts["vacuum"] + sum(counts[f"order_{p}"] for p in range(5)) + \
+        counts["restricted"] == counts["points"]
     assert counts["order_4"] > 0 and counts["vacuum"] > 0
     # every row counts the first stage's orders and fallbacks (a too-small ball falls back)
     last = rows[-1]
-    assert last["lre_points"] == sum(last[f"lre_order_{p}"] for p in range(5)) + last["lre_vacuum"]
+    assert last["lre_points"] == sum(last[f"lre_order_{p}"] for p in range(5)) + \
+        last["lre_vacuum"] + last["lre_restricted"]
     assert "lre_rejected_too_few" in last
     assert (tmp_path / "metric.nc").exists() and (tmp_path / "checkpoint.h5").exists()
 

@@ -309,8 +309,8 @@ def test_constraints_with_the_particles_matter(particles9):
     assert h_p < 8.0 * h_l and h_p < 0.1 * h_v
     assert m_p < 1.5 * m_l
     mapping = summary["checks"]["particle_mapping"]
-    assert mapping["points"] == mapping["vacuum"] + sum(v for k, v in mapping.items()
-                                                        if k.startswith("order_"))
+    assert mapping["points"] == mapping["vacuum"] + mapping["restricted"] + sum(
+        v for k, v in mapping.items() if k.startswith("order_"))
     # sphincs-analyze id on the particle file: per-star figures and the same constraints
     r = run(analyze, ["id", str(out.with_suffix(".h5")), "--json"])
     assert r.exit_code == 0, r.output
