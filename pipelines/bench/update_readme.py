@@ -251,8 +251,9 @@ def table_bench_bns(r):
              f"M_b = 1.625; {r['rows'][0]['n_particles']} particles in all, 100 neighbours) 45 km "
              f"apart, {m['levels']} levels of {m['points_per_level']}^3 in {m['symmetry']} "
              f"symmetry, finest half-width {m['finest_half_width']:g} M, outer boundary "
-             f"{m['outer_boundary']:g} M; medians over the timed steps; the first row is the "
-             f"baseline, re-measured in the same run.", "",
+             f"{m['outer_boundary']:g} M; dt = {r['rows'][-1]['dt']:.4g} M, "
+             f"{r['rows'][-1]['steps_10ms']:.0f} steps for 10 ms; medians over the timed steps; "
+             f"the first row is the baseline, re-measured in the same run.", "",
              "| row | commit | s/step | h for 10 ms | speed-up | " + " | ".join(parts) + " |",
              "|---|---|---|---|---|" + "---|" * len(parts)]
     base = r["rows"][0]["seconds_per_step"]

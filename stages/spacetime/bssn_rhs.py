@@ -281,125 +281,134 @@ def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift
     for line in prange(ns * nyi):
         ii = line // nyi
         jj = line - ii * nyi
-        i = i0 + ii
-        j = lo[1] + jj
-        gt = np.empty((3, 3))
-        gtu = np.empty((3, 3))
-        at = np.empty((3, 3))
-        atu = np.empty((3, 3))  # At^ij
-        atm = np.empty((3, 3))  # At^i_j
-        chr_ = np.empty((3, 3, 3))
-        dbeta = np.empty((3, 3))  # dbeta[k, a] = d_a beta^k
-        dda = np.empty((3, 3))  # W^2 D_i D_j alpha
-        x = np.empty((3, 3))
-        sij = np.zeros((3, 3))
-        svec = np.zeros(3)
-        d1, d2, g = d1s[ii, jj], d2s[ii, jj], geo[ii, jj]  # (component, k) rows of the line
-        ad = adv[ii, jj]
-        for kk in range(nzi):
+        _evolution_line(u, i0 + ii, lo[1] + jj, nzi, d1s[ii, jj], d2s[ii, jj], adv[ii, jj],
+                        geo[ii, jj], src, matter, hf, hn, shift_c, eta, advect_lapse,
+                        advect_shift, out, np.empty((_NEVO_TMP, nzi)))
+
+
+# line scratch of pass 3: At^i_j (9, 3 i + j), At^ij (6), W^2 D_i D_j alpha (6), X_ij (6), and
+# the scalars div beta, At_ij At^ij, gt^ij d_i W d_j alpha, their traces, 1/W
+_E_ATM, _E_ATU, _E_DDA, _E_X = 0, 9, 15, 21
+_E_DIVB, _E_ATAT, _E_DWDA, _E_TRDDA, _E_TRS, _E_TRX, _E_RHO = 27, 28, 29, 30, 31, 32, 33
+_NEVO_TMP = 34
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _evolution_line(u, i, j, n, d1, d2, ad, g, src, matter, hf, hn, shift_c, eta,
+                    advect_lapse, advect_shift, out, t):
+    """Pass 3 on one line, term by term with the points of the line innermost (as pass 2)."""
+    for kk in range(n):
+        t[_E_DIVB, kk] = (d1[3 * BETA, kk] + d1[3 * (BETA + 1) + 1, kk]
+                          + d1[3 * (BETA + 2) + 2, kk])
+        t[_E_RHO, kk] = src[RHO, i, j, GHOST + kk] if matter else 0.0
+    for a in range(3):  # At^a_b = gt^ac At_cb
+        for b in range(3):
+            row = _E_ATM + 3 * a + b
+            u0, u1, u2 = G_GTU + SYM[a, 0], G_GTU + SYM[a, 1], G_GTU + SYM[a, 2]
+            a0, a1, a2 = AT + SYM[0, b], AT + SYM[1, b], AT + SYM[2, b]
+            for kk in range(n):
+                k = GHOST + kk
+                t[row, kk] = (g[u0, kk] * u[a0, i, j, k] + g[u1, kk] * u[a1, i, j, k]
+                              + g[u2, kk] * u[a2, i, j, k])
+    for kk in range(n):
+        t[_E_ATAT, kk] = 0.0
+        t[_E_DWDA, kk] = 0.0
+        t[_E_TRDDA, kk] = 0.0
+        t[_E_TRS, kk] = 0.0
+        t[_E_TRX, kk] = 0.0
+    for p in range(6):  # At^ab = At^a_c gt^cb, At_ab At^ab, gt^ab d_a W d_b alpha
+        a, b = PA[p], PB[p]
+        row = _E_ATU + p
+        m0, m1, m2 = _E_ATM + 3 * a, _E_ATM + 3 * a + 1, _E_ATM + 3 * a + 2
+        u0, u1, u2 = G_GTU + SYM[0, b], G_GTU + SYM[1, b], G_GTU + SYM[2, b]
+        wa, wb, la, lb = 3 * W + a, 3 * W + b, 3 * ALPHA + a, 3 * ALPHA + b
+        for kk in range(n):
+            s = t[m0, kk] * g[u0, kk] + t[m1, kk] * g[u1, kk] + t[m2, kk] * g[u2, kk]
+            t[row, kk] = s
+            t[_E_ATAT, kk] += PW[p] * u[AT + p, i, j, GHOST + kk] * s
+            t[_E_DWDA, kk] += 0.5 * PW[p] * g[G_GTU + p, kk] * (
+                d1[wa, kk] * d1[lb, kk] + d1[wb, kk] * d1[la, kk])
+    for p in range(6):  # W^2 D_a D_b alpha, its trace, the trace of S_ij
+        a, b = PA[p], PB[p]
+        row = _E_DDA + p
+        wa, wb, la, lb = 3 * W + a, 3 * W + b, 3 * ALPHA + a, 3 * ALPHA + b
+        for kk in range(n):
             k = GHOST + kk
             w = u[W, i, j, k]
-            trk = u[K, i, j, k]
-            alpha = u[ALPHA, i, j, k]
-            for a in range(3):
-                for b in range(3):
-                    p = SYM[a, b]
-                    gt[a, b] = u[GT + p, i, j, k]
-                    at[a, b] = u[AT + p, i, j, k]
-                    gtu[a, b] = g[G_GTU + p, kk]
-                    dbeta[a, b] = d1[3 * (BETA + a) + b, kk]
-                    for c in range(3):
-                        chr_[c, a, b] = g[G_CHR + 6 * c + p, kk]
-            rho = 0.0
+            s = (d2[6 * Q_ALPHA + p, kk] - g[G_CHR + p, kk] * d1[3 * ALPHA, kk]
+                 - g[G_CHR + 6 + p, kk] * d1[3 * ALPHA + 1, kk]
+                 - g[G_CHR + 12 + p, kk] * d1[3 * ALPHA + 2, kk])
+            dda = w * w * s + w * (d1[wa, kk] * d1[lb, kk] + d1[wb, kk] * d1[la, kk]
+                                   - u[GT + p, i, j, k] * t[_E_DWDA, kk])
+            t[row, kk] = dda
+            t[_E_TRDDA, kk] += PW[p] * g[G_GTU + p, kk] * dda
             if matter:
-                rho = src[RHO, i, j, k]
-                for a in range(3):
-                    svec[a] = src[S_VEC + a, i, j, k]
-                    for b in range(3):
-                        sij[a, b] = src[S_TEN + SYM[a, b], i, j, k]
-            divb = dbeta[0, 0] + dbeta[1, 1] + dbeta[2, 2]
-            for a in range(3):
-                for b in range(3):
-                    s = 0.0
-                    for c in range(3):
-                        s += gtu[a, c] * at[c, b]
-                    atm[a, b] = s
-            atat = 0.0
-            for a in range(3):
-                for b in range(3):
-                    s = 0.0
-                    for c in range(3):
-                        s += atm[a, c] * gtu[c, b]
-                    atu[a, b] = s
-                    atat += at[a, b] * s
-            # W^2 D_i D_j alpha and its gt trace (= gamma^ij D_i D_j alpha)
-            dwda = 0.0
-            for a in range(3):
-                for b in range(3):
-                    dwda += gtu[a, b] * d1[3 * W + a, kk] * d1[3 * ALPHA + b, kk]
-            tr_dda = 0.0
-            trs = 0.0
-            for a in range(3):
-                for b in range(3):
-                    s = d2[6 * Q_ALPHA + SYM[a, b], kk]
-                    for c in range(3):
-                        s -= chr_[c, a, b] * d1[3 * ALPHA + c, kk]
-                    dda[a, b] = (w * w * s + w * (d1[3 * W + a, kk] * d1[3 * ALPHA + b, kk]
-                                                  + d1[3 * W + b, kk] * d1[3 * ALPHA + a, kk]
-                                                  - gt[a, b] * dwda))
-                    tr_dda += gtu[a, b] * dda[a, b]
-                    trs += gtu[a, b] * sij[a, b]
-            trs *= w * w
-            out[W, i, j, k] = w * (alpha * trk - divb) / 3.0 + ad[W, kk]
-            out[K, i, j, k] = (-tr_dda + alpha * (atat + trk * trk / 3.0)
-                               + FOUR_PI * alpha * (rho + trs) + ad[K, kk])
-            # trace-free part of X_ij = -W^2 D_i D_j alpha + alpha (W^2 R_ij - 8 pi W^2 S_ij)
-            trx = 0.0
-            for a in range(3):
-                for b in range(3):
-                    x[a, b] = -dda[a, b] + alpha * (g[G_RIC + SYM[a, b], kk]
-                                                    - 2.0 * FOUR_PI * w * w * sij[a, b])
-                    trx += gtu[a, b] * x[a, b]
-            for p in range(6):
-                a = PA[p]
-                b = PB[p]
-                lie_g = 0.0
-                lie_a = 0.0
-                aa = 0.0
+                t[_E_TRS, kk] += PW[p] * g[G_GTU + p, kk] * w * w * src[S_TEN + p, i, j, k]
+    for kk in range(n):
+        k = GHOST + kk
+        w = u[W, i, j, k]
+        trk = u[K, i, j, k]
+        alpha = u[ALPHA, i, j, k]
+        out[W, i, j, k] = w * (alpha * trk - t[_E_DIVB, kk]) / 3.0 + ad[W, kk]
+        out[K, i, j, k] = (-t[_E_TRDDA, kk] + alpha * (t[_E_ATAT, kk] + trk * trk / 3.0)
+                           + FOUR_PI * alpha * (t[_E_RHO, kk] + t[_E_TRS, kk]) + ad[K, kk])
+        out[ALPHA, i, j, k] = -hf * alpha**hn * trk + (ad[ALPHA, kk] if advect_lapse else 0.0)
+    for p in range(6):  # X_ij = -W^2 D_i D_j alpha + alpha (W^2 R_ij - 8 pi W^2 S_ij), its trace
+        for kk in range(n):
+            k = GHOST + kk
+            w = u[W, i, j, k]
+            sij = src[S_TEN + p, i, j, k] if matter else 0.0
+            x = -t[_E_DDA + p, kk] + u[ALPHA, i, j, k] * (g[G_RIC + p, kk]
+                                                           - 2.0 * FOUR_PI * w * w * sij)
+            t[_E_X + p, kk] = x
+            t[_E_TRX, kk] += PW[p] * g[G_GTU + p, kk] * x
+    for p in range(6):  # gt_ij and At_ij
+        a, b = PA[p], PB[p]
+        for kk in range(n):
+            k = GHOST + kk
+            alpha = u[ALPHA, i, j, k]
+            divb = t[_E_DIVB, kk]
+            lie_g = 0.0
+            lie_a = 0.0
+            aa = 0.0
+            for c in range(3):
+                dcb = d1[3 * (BETA + c) + b, kk]  # d_b beta^c
+                dca = d1[3 * (BETA + c) + a, kk]
+                lie_g += u[GT + SYM[a, c], i, j, k] * dcb + u[GT + SYM[b, c], i, j, k] * dca
+                lie_a += u[AT + SYM[a, c], i, j, k] * dcb + u[AT + SYM[b, c], i, j, k] * dca
+                aa += u[AT + SYM[a, c], i, j, k] * t[_E_ATM + 3 * c + b, kk]
+            gt_ab = u[GT + p, i, j, k]
+            at_ab = u[AT + p, i, j, k]
+            out[GT + p, i, j, k] = (-2.0 * alpha * at_ab + ad[GT + p, kk] + lie_g
+                                    - 2.0 / 3.0 * gt_ab * divb)
+            out[AT + p, i, j, k] = (t[_E_X + p, kk] - gt_ab * t[_E_TRX, kk] / 3.0
+                                    + alpha * (u[K, i, j, k] * at_ab - 2.0 * aa)
+                                    + ad[AT + p, kk] + lie_a - 2.0 / 3.0 * at_ab * divb)
+    for a in range(3):  # Gt^a and beta^a
+        for kk in range(n):
+            k = GHOST + kk
+            alpha = u[ALPHA, i, j, k]
+            inv_w = 1.0 / u[W, i, j, k]
+            r = 2.0 / 3.0 * g[G_GD + a, kk] * t[_E_DIVB, kk] + ad[GAM + a, kk]
+            for p in range(6):  # 2 alpha Gt^a_bc At^bc
+                r += 2.0 * alpha * PW[p] * g[G_CHR + 6 * a + p, kk] * t[_E_ATU + p, kk]
+            for b in range(3):
+                atu_ab = t[_E_ATU + SYM[a, b], kk]
+                gtu_ab = g[G_GTU + SYM[a, b], kk]
+                sb = src[S_VEC + b, i, j, k] if matter else 0.0
+                r += -2.0 * atu_ab * d1[3 * ALPHA + b, kk]
+                r += 2.0 * alpha * (-2.0 / 3.0 * gtu_ab * d1[3 * K + b, kk]
+                                    - 2.0 * FOUR_PI * gtu_ab * sb
+                                    - 3.0 * atu_ab * d1[3 * W + b, kk] * inv_w)
+                r += -g[G_GD + b, kk] * d1[3 * (BETA + a) + b, kk]
+                ddb = 0.0  # d_b d_c beta^c
                 for c in range(3):
-                    lie_g += gt[a, c] * dbeta[c, b] + gt[b, c] * dbeta[c, a]
-                    lie_a += at[a, c] * dbeta[c, b] + at[b, c] * dbeta[c, a]
-                    aa += at[a, c] * atm[c, b]
-                out[GT + p, i, j, k] = (-2.0 * alpha * at[a, b] + ad[GT + p, kk] + lie_g
-                                        - 2.0 / 3.0 * gt[a, b] * divb)
-                out[AT + p, i, j, k] = (x[a, b] - gt[a, b] * trx / 3.0
-                                        + alpha * (trk * at[a, b] - 2.0 * aa)
-                                        + ad[AT + p, kk] + lie_a - 2.0 / 3.0 * at[a, b] * divb)
-            inv_w = 1.0 / w
-            for a in range(3):
-                s = 0.0  # Gt^a_bc At^bc
-                for b in range(3):
-                    for c in range(3):
-                        s += chr_[a, b, c] * atu[b, c]
-                r = 0.0
-                for b in range(3):
-                    r += -2.0 * atu[a, b] * d1[3 * ALPHA + b, kk]
-                    r += 2.0 * alpha * (-2.0 / 3.0 * gtu[a, b] * d1[3 * K + b, kk]
-                                        - 2.0 * FOUR_PI * gtu[a, b] * svec[b]
-                                        - 3.0 * atu[a, b] * d1[3 * W + b, kk] * inv_w)
-                    r += -g[G_GD + b, kk] * dbeta[a, b]
-                    ddb = 0.0  # d_b d_c beta^c
-                    for c in range(3):
-                        ddb += d2[6 * (Q_BETA + c) + SYM[b, c], kk]
-                        r += gtu[b, c] * d2[6 * (Q_BETA + a) + SYM[b, c], kk]  # gt^bc d_b d_c beta^a
-                    r += gtu[a, b] * ddb / 3.0
-                r += 2.0 * alpha * s + 2.0 / 3.0 * g[G_GD + a, kk] * divb + ad[GAM + a, kk]
-                out[GAM + a, i, j, k] = r
-            out[ALPHA, i, j, k] = -hf * alpha**hn * trk + (ad[ALPHA, kk] if advect_lapse else 0.0)
-            for a in range(3):
-                out[BETA + a, i, j, k] = (shift_c * (u[GAM + a, i, j, k]
-                                                     - eta * u[BETA + a, i, j, k])
-                                          + (ad[BETA + a, kk] if advect_shift else 0.0))
+                    ddb += d2[6 * (Q_BETA + c) + SYM[b, c], kk]
+                    r += g[G_GTU + SYM[b, c], kk] * d2[6 * (Q_BETA + a) + SYM[b, c], kk]
+                r += gtu_ab * ddb / 3.0
+            out[GAM + a, i, j, k] = r
+            out[BETA + a, i, j, k] = (shift_c * (u[GAM + a, i, j, k] - eta * u[BETA + a, i, j, k])
+                                      + (ad[BETA + a, kk] if advect_shift else 0.0))
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FAST)
