@@ -94,7 +94,7 @@ def d2(u, v, i, j, k, a, b, order):
             + _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 3, 6)) / 3600.0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)  # LLVM inlines it; numba-level inlining made pass 1b compile for 35 s
 def _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, m, order):
     """The first-derivative stencil along b of the difference at +-m along a (no weights)."""
     ai, aj, ak = m * di, m * dj, m * dk
@@ -106,7 +106,7 @@ def _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, m, order):
     return 45.0 * t1 - 9.0 * t2 + t3
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _cross(u, v, i, j, k, ai, aj, ak, bi, bj, bk):
     """u(+A + B) - u(+A - B) - u(-A + B) + u(-A - B) for the offsets A, B: the building block of
     a mixed derivative, exactly zero for a constant."""
