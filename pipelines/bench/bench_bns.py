@@ -209,8 +209,11 @@ def measure_commit(commit, args, particle_file, d):
     """The row of another commit: its tree in a temporary worktree, this script run on it."""
     with tempfile.TemporaryDirectory() as tmp:
         tree = Path(tmp) / "tree"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), commit],
-                       check=True, capture_output=True)
+        r = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree),
+                            commit], capture_output=True, text=True)
+        if r.returncode:
+            sys.exit(f"--baseline {commit}: git cannot check out that commit "
+                     f"({r.stderr.strip().splitlines()[-1] if r.stderr.strip() else 'unknown'})")
         try:
             env = {**os.environ, "PYTHONPATH": str(tree)}
             cmd = [sys.executable, __file__, "--row-only", "--particle-file", str(particle_file),

@@ -205,22 +205,22 @@ def _mark_reached(pos, h, first, dx, out):
     lre_mood's support rule fits); first (levels, 3): the first interior point of each level."""
     for level in prange(out.shape[0]):
         for b in range(len(h)):
-            lo = np.empty(3, dtype=np.int64)
-            hi = np.empty(3, dtype=np.int64)
-            empty = False
-            for d in range(3):
-                s_lo = (pos[b, d] - 2.0 * h[b] - first[level, d]) / dx[level]
-                s_hi = (pos[b, d] + 2.0 * h[b] - first[level, d]) / dx[level]
-                lo[d] = max(int(np.floor(s_lo)), 0)
-                hi[d] = min(int(np.ceil(s_hi)), out.shape[d + 1] - 1)
-                if hi[d] < lo[d]:
-                    empty = True
-            if empty:
-                continue
-            for i in range(lo[0], hi[0] + 1):
-                for j in range(lo[1], hi[1] + 1):
-                    for k in range(lo[2], hi[2] + 1):
+            i0, i1 = _index_range(pos[b, 0], h[b], first[level, 0], dx[level], out.shape[1])
+            j0, j1 = _index_range(pos[b, 1], h[b], first[level, 1], dx[level], out.shape[2])
+            k0, k1 = _index_range(pos[b, 2], h[b], first[level, 2], dx[level], out.shape[3])
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    for k in range(k0, k1):
                         out[level, i, j, k] = True
+
+
+@numba.njit(cache=True, inline="always")
+def _index_range(x, h, first, dx, n):
+    """[lo, hi) of the indices 0 .. n - 1 of points first + i dx within the box x +- 2 h
+    (widened to whole points; empty when the box misses them)."""
+    lo = max(int(np.floor((x - 2.0 * h - first) / dx)), 0)
+    hi = min(int(np.ceil((x + 2.0 * h - first) / dx)), n - 1) + 1
+    return lo, max(hi, lo)
 
 
 @numba.njit(cache=True, parallel=True)

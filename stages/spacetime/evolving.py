@@ -72,13 +72,14 @@ class EvolvingSpacetime:
 
     def __init__(self, layout, u):
         self.layout = layout
+        self.adm = self._rate = None  # buffers, made by the first update
         self.update(u)
 
     def update(self, u, k=None):
         """Take the BSSN state u (and its right-hand side k, for the time derivatives)."""
         self.u = u
         shape = (u.shape[0], len(ADM_FIELDS), *u.shape[2:])
-        if getattr(self, "adm", None) is None or self.adm.shape != shape:
+        if self.adm is None or self.adm.shape != shape:
             self.adm, self._rate = np.empty(shape), np.empty(shape)
         # buffers reused from update to update: nothing keeps the fields of an older state
         uc = np.ascontiguousarray(u)

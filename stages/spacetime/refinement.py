@@ -6,7 +6,8 @@ by the fine interior take the average of their 2^3 children (cell-centred restri
 for trilinear fields). Mirror ghosts (bitant, octant) are parity times the interior image.
 
 Levels share one array (levels, nvar, nx, ny, nz) (stages/spacetime/mesh.py). Prolongation
-uses one (n_fine, n_coarse) weight matrix per axis, so a level is three tensor contractions.
+takes 4 coarse columns per fine point and axis (prolongation_band): the ghost shell by a numba
+kernel axis after axis, a whole level (`prolong`, for checks) by three tensor contractions.
 """
 
 import functools
@@ -22,21 +23,27 @@ def _lagrange4(t):
                      -(t + 1) * t * (t - 2) / 2, (t + 1) * t * (t - 1) / 6])
 
 
+def prolongation_band(layout, fine_level, axis):
+    """(first (n_fine,) int64, weights (n_fine, 4)): the cubic-Lagrange weights from level
+    fine_level - 1 to fine_level along one axis on coarse columns first .. first + 3, for
+    every fine point (ghosts too)."""
+    xf = layout.axis(fine_level, axis)
+    s = (xf - layout.origin(fine_level - 1)[axis]) / layout.dx(fine_level - 1)
+    base = np.floor(s).astype(np.int64)
+    if base.min() - 1 < 0 or base.max() + 2 >= layout.shape[axis]:
+        # cannot happen for nested levels with >= 2 ghosts
+        raise ValueError(f"fine level {fine_level} reaches beyond its coarse level's "
+                         f"points along axis {axis}")
+    return base - 1, _lagrange4(s - base).T
+
+
 def prolongation_matrix(layout, fine_level, axis):
     """(n_fine, n_coarse) cubic-Lagrange weights from level fine_level - 1 to fine_level along
     one axis, every fine point included (ghosts too)."""
-    xf = layout.axis(fine_level, axis)
-    x0 = layout.origin(fine_level - 1)[axis]
-    D = layout.dx(fine_level - 1)
-    nc = layout.shape[axis]
-    s = (xf - x0) / D
-    base = np.floor(s).astype(np.int64)
-    P = np.zeros((len(xf), nc))
-    for row, (b, t) in enumerate(zip(base, s - base, strict=True)):
-        if b - 1 < 0 or b + 2 >= nc:  # cannot happen for nested levels with >= 2 ghosts
-            raise ValueError(f"fine level {fine_level} reaches beyond its coarse level's "
-                             f"points along axis {axis}")
-        P[row, b - 1:b + 3] = _lagrange4(t)
+    first, wts = prolongation_band(layout, fine_level, axis)
+    P = np.zeros((len(first), layout.shape[axis]))
+    for m in range(4):
+        P[np.arange(len(first)), first + m] = wts[:, m]
     return P
 
 
@@ -52,20 +59,14 @@ def prolong(layout, coarse, fine_level):
 
 @functools.lru_cache(maxsize=64)
 def _stencils(layout, level):
-    """Per axis, each fine point's first coarse column and its 4 cubic weights: the nonzero
-    band of prolongation_matrix, ((3, n) int64, (3, n, 4))."""
-    cols, wts = [], []
-    for d in range(3):
-        P = prolongation_matrix(layout, level, d)
-        first = np.argmax(P != 0.0, axis=1)
-        cols.append(first)
-        wts.append(np.stack([P[np.arange(len(P)), first + m] for m in range(4)], axis=1))
-    n = max(len(c) for c in cols)
+    """prolongation_band of the three axes as kernel arrays ((3, n) int64, (3, n, 4))."""
+    n = max(layout.shape)
     col = np.zeros((3, n), dtype=np.int64)
     wt = np.zeros((3, n, 4))
     for d in range(3):
-        col[d, :len(cols[d])] = cols[d]
-        wt[d, :len(cols[d])] = wts[d]
+        first, wts = prolongation_band(layout, level, d)
+        col[d, :len(first)] = first
+        wt[d, :len(first)] = wts
     return col, wt
 
 
