@@ -148,8 +148,6 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     covered = covered_points(layout)
     fit = (reached & ~covered).reshape(-1)
     est = np.zeros((len(points), vals.shape[1]))
-    if not fit.any():  # keep one point so that the counters have their keys
-        fit[np.argmin(covered.reshape(-1))] = True
     est[fit], _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points[fit], p_max=p_max,
                                                 positive=(0,), fill_kernel=sph_kernel)
     totals["restricted"] = int(np.count_nonzero(covered))
