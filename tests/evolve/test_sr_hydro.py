@@ -41,6 +41,23 @@ def test_momentum_and_energy_conserved_to_round_off(gradients, reconstruction):
     assert abs(np.sum(state.nu * ev.de)) < 1e-13 * scale
 
 
+def test_right_hand_side_does_not_depend_on_the_thread_count():
+    """The force pass adds each pair to both particles in fixed chunks: bitwise the same on
+    one thread as on all of them."""
+    numba = pytest.importorskip("numba")
+    state = box_state(np.random.default_rng(8))
+    system = SRHydro(EOS, HydroParams(neighbours=60), np.zeros(3), np.ones(3))
+    full = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = system.evaluate(state, state.K)
+    finally:
+        numba.set_num_threads(full)
+    many = system.evaluate(state, state.K)
+    for name in ("dS", "de", "vsig"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(many, name))
+
+
 def test_uniform_state_is_in_equilibrium():
     rng = np.random.default_rng(4)
     state = box_state(rng, jitter=0.0, hot=False)
