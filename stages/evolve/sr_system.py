@@ -3,7 +3,10 @@
 The state is (x, S, e_hat) per particle plus the dissipation parameter K, which is steered
 once per step, not per stage (METHOD.md 2.4). One evaluation builds the periodic images, the
 tree and the neighbour lists once and reuses them in every particle loop of that evaluation
-(DESIGN.md): exact-neighbour smoothing lengths, density, con2prim, gradients, forces.
+(DESIGN.md): exact-neighbour smoothing lengths, density, con2prim, gradients, forces. Without
+periodic images (every GR scene) h and the lists come from Verlet lists kept from evaluation
+to evaluation (stages.particles.neighbours.VerletLists): the same h and lists, bit for bit,
+with a tree search only when the particles have moved further than the skin allows.
 """
 
 import math
@@ -17,6 +20,7 @@ from stages.evolve import con2prim as c2p
 from stages.evolve import sr_hydro
 from stages.particles.density import density_sum
 from stages.particles.neighbours import (
+    VerletLists,
     build_tree,
     neighbour_lists,
     smoothing_lengths_and_neighbours,
@@ -100,15 +104,15 @@ class SRHydro:
         self.lo = np.asarray(lo, dtype=np.float64)
         self.hi = np.asarray(hi, dtype=np.float64)
         self.axes = tuple(axes)
+        self.lists = VerletLists(params.n_nb)  # reused between evaluations without images
         # pseudo-entropy exponent: the thermal index of a thermal EOS, else the cold one
         self.gamma_s = self.t[1] if int(self.t[0]) != eosmod.BAROTROPIC else None
 
     def _neighbours(self, x, h_guess):
-        """Images, tree, exact-neighbour h and symmetric lists, built once per evaluation."""
-        if not self.axes:  # no images: one pass
-            tree = build_tree(x)
-            h, _, _ = smoothing_lengths_and_neighbours(x, self.params.n_nb, tree, h_guess=h_guess)
-            off, idx = neighbour_lists(x, h, tree, mode="symmetric")
+        """Images, tree, exact-neighbour h and symmetric lists, once per evaluation; without
+        images the Verlet lists give the same h and lists, searching only when they expire."""
+        if not self.axes:
+            h, off, idx = self.lists(x, h_guess)
             return x, np.arange(len(x)), h, off, idx
         margin = 2.2 * float(np.max(h_guess))
         while True:

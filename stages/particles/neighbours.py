@@ -27,7 +27,8 @@ from stages.particles.tree import (
     select_kth,
 )
 
-__all__ = ["build_tree", "smoothing_lengths", "neighbour_lists", "smoothing_lengths_and_neighbours"]
+__all__ = ["build_tree", "smoothing_lengths", "neighbour_lists", "smoothing_lengths_and_neighbours",
+           "VerletLists"]
 
 _BLOCK = 64  # particles per parallel task
 _SKIN = 0.1  # ball radius 2 h_guess (1 + _SKIN) of the guessed search
@@ -366,6 +367,116 @@ def _pack_rows(tpos, perm, start, end, lo, hi, h, rows, by_ball, offsets, qj):
             else:
                 row[:] = rows[a, : row.size]
     return indices
+
+
+# --- lists kept between evaluations -------------------------------------------------------
+VERLET_SKIN = 0.2  # candidate radius 2 h (1 + VERLET_SKIN) of VerletLists
+
+
+class VerletLists:
+    """Exact-neighbour h and symmetric lists, as smoothing_lengths_and_neighbours and
+    neighbour_lists(mode="symmetric") give them, reused between evaluations (a Verlet list).
+
+    A build keeps, at its positions x0, the candidates of each particle: the others within
+    max(R_a, R_b), R_a = 2 h_a (1 + skin). With every particle moved by at most delta since,
+    a particle left out lies at r >= max(R_a, R_b) - 2 delta now. So if each particle's
+    (n_nb+1)-th nearest candidate lies inside R_a - 2 delta, its n_nb+1 nearest others are all
+    candidates (h is the same, bit for bit, as a new search gives), and every pair with
+    r < 2 max(h_a, h_b) <= max(R_a, R_b) - 2 delta is a candidate pair: the lists are the
+    candidates that pass the symmetric test, in the same ascending order. Otherwise, or when
+    the number of particles changed, the candidates are rebuilt by a tree search.
+    `builds` and `reuses` count the two cases.
+    """
+
+    def __init__(self, n_nb, skin=VERLET_SKIN):
+        if not skin > 0.0:
+            raise ValueError(f"the Verlet skin must be positive, got {skin!r}")
+        self.n_nb, self.skin = int(n_nb), float(skin)
+        self.x0 = None
+        self.builds = self.reuses = 0
+
+    def __call__(self, pos, h_guess=None):
+        """(h, offsets, indices) at positions pos (n, 3); h_guess seeds a rebuild's search."""
+        pos = as_positions(pos)
+        if self.x0 is not None and self.x0.shape == pos.shape:
+            shift = 2.0 * _max_displacement(pos, self.x0)
+            h, ok = _candidate_h(pos, self.offsets, self.indices, self.reach, shift, self.n_nb)
+            if ok:
+                self.reuses += 1
+                return (h, *_symmetric_subset(pos, h, self.offsets, self.indices))
+        tree = build_tree(pos)
+        h, _, _ = smoothing_lengths_and_neighbours(pos, self.n_nb, tree, h_guess=h_guess)
+        self.reach = 2.0 * h * (1.0 + self.skin)
+        self.offsets, self.indices = neighbour_lists(pos, 0.5 * self.reach, tree, mode="symmetric")
+        self.x0 = pos.copy()
+        self.builds += 1
+        return (h, *_symmetric_subset(pos, h, self.offsets, self.indices))
+
+
+@numba.njit(parallel=True, cache=True)
+def _max_displacement(pos, x0):
+    n = pos.shape[0]
+    d2 = np.empty(n)
+    for a in prange(n):
+        d2[a] = (pos[a, 0] - x0[a, 0]) ** 2 + (pos[a, 1] - x0[a, 1]) ** 2 + (pos[a, 2] - x0[a, 2]) ** 2
+    return np.sqrt(np.max(d2)) if n else 0.0
+
+
+@numba.njit(parallel=True, cache=True)
+def _candidate_h(pos, offsets, indices, reach, shift, n_nb):
+    """h from the candidates (the midpoint rule of smoothing_lengths, on squared distances
+    formed as the tree search forms them), and whether every particle's (n_nb+1)-th nearest
+    candidate lies inside reach - shift (with a relative margin for round-off)."""
+    n = pos.shape[0]
+    h = np.empty(n)
+    ok = np.ones(n, np.bool_)
+    for block in prange((n + _BLOCK - 1) // _BLOCK):
+        first, stop = block * _BLOCK, min(n, (block + 1) * _BLOCK)
+        longest = 0
+        for a in range(first, stop):
+            longest = max(longest, offsets[a + 1] - offsets[a])
+        d2 = np.empty(longest)
+        for a in range(first, stop):
+            c = offsets[a + 1] - offsets[a]
+            inner = reach[a] - shift
+            if c < n_nb + 1 or inner <= 0.0:
+                ok[a] = False
+                continue
+            for m in range(c):
+                b = indices[offsets[a] + m]
+                dx, dy, dz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+                d2[m] = dx * dx + dy * dy + dz * dz
+            s = d2[:c]
+            select_kth(s, n_nb)
+            d2_n = s[0]
+            for m in range(1, n_nb):
+                d2_n = max(d2_n, s[m])
+            h[a] = 0.25 * (np.sqrt(d2_n) + np.sqrt(s[n_nb]))
+            ok[a] = s[n_nb] < inner * inner * (1.0 - 1e-12)
+    return h, ok.all()
+
+
+def _symmetric_subset(pos, h, offsets, indices):
+    """The candidates with r_ab < 2 max(h_a, h_b): CSR (offsets, indices), rows ascending."""
+    keep, counts = _keep_symmetric(pos, h, offsets, indices)
+    out = np.zeros(len(h) + 1, dtype=np.int64)
+    out[1:] = np.cumsum(counts)
+    return out, indices[keep]
+
+
+@numba.njit(parallel=True, cache=True)
+def _keep_symmetric(pos, h, offsets, indices):
+    n = pos.shape[0]
+    keep = np.empty(indices.size, np.bool_)
+    counts = np.zeros(n, np.int64)
+    for a in prange(n):
+        for k in range(offsets[a], offsets[a + 1]):
+            b = indices[k]
+            dx, dy, dz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+            reach = 2.0 * max(h[a], h[b])  # as ball_others forms it
+            keep[k] = dx * dx + dy * dy + dz * dz < reach * reach
+            counts[a] += keep[k]
+    return keep, counts
 
 
 # --- row sorting ----------------------------------------------------------------------------

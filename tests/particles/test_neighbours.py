@@ -5,6 +5,7 @@ import pytest
 
 from stages.particles.density import density_sum
 from stages.particles.neighbours import (
+    VerletLists,
     _radix_plan,
     _sort_row,
     build_tree,
@@ -311,6 +312,35 @@ def test_bad_guesses_are_clear_errors():
     for bad in [np.nan, np.inf, -1.0]:
         with pytest.raises(ValueError, match="h_guess must be finite and non-negative"):
             smoothing_lengths_and_neighbours(pos, 10, h_guess=np.where(np.arange(100) == 7, bad, h))
+
+
+def _fresh(pos, n_nb):
+    h, _, _ = smoothing_lengths_and_neighbours(pos, n_nb)
+    return (h, *neighbour_lists(pos, h, mode="symmetric"))
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_verlet_lists_equal_a_fresh_search_while_valid_and_rebuild_when_not(name):
+    """Small moves reuse the candidates and give bit for bit the h and symmetric lists of a new
+    tree search; a move beyond the skin, or a changed particle number, rebuilds them."""
+    pos = CASES[name]()
+    rng = np.random.default_rng(7)
+    lists = VerletLists(40)
+    scale = np.median(_fresh(pos, 40)[0])
+    steps = [0.0, 1e-3, 2e-3, 3e-3, 0.5]  # displacement per particle in units of the median h
+    for k, amp in enumerate(steps):
+        moved = pos + amp * scale * rng.uniform(-1.0, 1.0, pos.shape) / np.sqrt(3.0)
+        got, want = lists(moved), _fresh(moved, 40)
+        for a, b in zip(got, want):
+            np.testing.assert_array_equal(a, b)
+        assert (lists.builds, lists.reuses) == ((1, k) if k < len(steps) - 1 else (2, k - 1))
+    lists(pos[:-1])
+    assert lists.builds == 3
+
+
+def test_verlet_lists_bad_skin_is_a_clear_error():
+    with pytest.raises(ValueError, match="skin must be positive"):
+        VerletLists(40, skin=0.0)
 
 
 @pytest.mark.parametrize("n", [100, 100_000, 10_000_000])  # 1, 2 and 3 radix passes
