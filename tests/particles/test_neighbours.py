@@ -331,7 +331,7 @@ def test_verlet_lists_equal_a_fresh_search_while_valid_and_rebuild_when_not(name
     for k, amp in enumerate(steps):
         moved = pos + amp * scale * rng.uniform(-1.0, 1.0, pos.shape) / np.sqrt(3.0)
         got, want = lists(moved), _fresh(moved, 40)
-        for a, b in zip(got, want):
+        for a, b in zip(got, want, strict=True):
             np.testing.assert_array_equal(a, b)
         assert (lists.builds, lists.reuses) == ((1, k) if k < len(steps) - 1 else (2, k - 1))
     lists(pos[:-1])
