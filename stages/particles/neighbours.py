@@ -371,6 +371,7 @@ def _pack_rows(tpos, perm, start, end, lo, hi, h, rows, by_ball, offsets, qj):
 
 # --- lists kept between evaluations -------------------------------------------------------
 VERLET_SKIN = 0.2  # candidate radius 2 h (1 + VERLET_SKIN) of VerletLists
+_BRACKET = 0.05  # VerletLists select h among the candidates within 2 h_prev (1 +- _BRACKET)
 
 
 class VerletLists:
@@ -400,15 +401,17 @@ class VerletLists:
         pos = as_positions(pos)
         if self.x0 is not None and self.x0.shape == pos.shape:
             shift = 2.0 * _max_displacement(pos, self.x0)
-            h, ok = _candidate_h(pos, self.offsets, self.indices, self.reach, shift, self.n_nb)
+            h, ok = _candidate_h(pos, self.offsets, self.indices, self.reach, shift, self.n_nb,
+                                 self.h)
             if ok:
                 self.reuses += 1
+                self.h = h
                 return (h, *_symmetric_subset(pos, h, self.offsets, self.indices))
         tree = build_tree(pos)
         h, _, _ = smoothing_lengths_and_neighbours(pos, self.n_nb, tree, h_guess=h_guess)
         self.reach = 2.0 * h * (1.0 + self.skin)
         self.offsets, self.indices = neighbour_lists(pos, 0.5 * self.reach, tree, mode="symmetric")
-        self.x0 = pos.copy()
+        self.x0, self.h = pos.copy(), h
         self.builds += 1
         return (h, *_symmetric_subset(pos, h, self.offsets, self.indices))
 
@@ -423,10 +426,14 @@ def _max_displacement(pos, x0):
 
 
 @numba.njit(parallel=True, cache=True)
-def _candidate_h(pos, offsets, indices, reach, shift, n_nb):
+def _candidate_h(pos, offsets, indices, reach, shift, n_nb, h_prev):
     """h from the candidates (the midpoint rule of smoothing_lengths, on squared distances
     formed as the tree search forms them), and whether every particle's (n_nb+1)-th nearest
-    candidate lies inside reach - shift (with a relative margin for round-off)."""
+    candidate lies inside reach - shift (with a relative margin for round-off).
+
+    The two order statistics are selected among the candidates within 2 h_prev (1 +- _BRACKET)
+    when those hold them (h moves little between evaluations), else among all candidates:
+    the same values either way."""
     n = pos.shape[0]
     h = np.empty(n)
     ok = np.ones(n, np.bool_)
@@ -436,47 +443,76 @@ def _candidate_h(pos, offsets, indices, reach, shift, n_nb):
         for a in range(first, stop):
             longest = max(longest, offsets[a + 1] - offsets[a])
         d2 = np.empty(longest)
+        mid = np.empty(longest)
         for a in range(first, stop):
             c = offsets[a + 1] - offsets[a]
             inner = reach[a] - shift
             if c < n_nb + 1 or inner <= 0.0:
                 ok[a] = False
                 continue
-            for m in range(c):
+            lo = 2.0 * h_prev[a] * (1.0 - _BRACKET)
+            hi = 2.0 * h_prev[a] * (1.0 + _BRACKET)
+            lo2, hi2 = lo * lo, hi * hi
+            below = between = 0
+            for m in range(c):  # without branches: the comparisons are unpredictable
                 b = indices[offsets[a] + m]
                 dx, dy, dz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
-                d2[m] = dx * dx + dy * dy + dz * dz
-            s = d2[:c]
-            select_kth(s, n_nb)
+                r2 = dx * dx + dy * dy + dz * dz
+                d2[m] = r2
+                mid[between] = r2
+                below += r2 < lo2
+                between += (r2 >= lo2) & (r2 < hi2)
+            if below < n_nb and below + between > n_nb:  # ranks n_nb - 1, n_nb in the bracket
+                s, k = mid[:between], n_nb - below
+            else:
+                s, k = d2[:c], n_nb
+            select_kth(s, k)  # s[k] = d_{n_nb+1}^2; s[:k] holds d_{n_nb}^2 as its largest
             d2_n = s[0]
-            for m in range(1, n_nb):
+            for m in range(1, k):
                 d2_n = max(d2_n, s[m])
-            h[a] = 0.25 * (np.sqrt(d2_n) + np.sqrt(s[n_nb]))
-            ok[a] = s[n_nb] < inner * inner * (1.0 - 1e-12)
+            h[a] = 0.25 * (np.sqrt(d2_n) + np.sqrt(s[k]))
+            ok[a] = s[k] < inner * inner * (1.0 - 1e-12)
     return h, ok.all()
 
 
 def _symmetric_subset(pos, h, offsets, indices):
     """The candidates with r_ab < 2 max(h_a, h_b): CSR (offsets, indices), rows ascending."""
-    keep, counts = _keep_symmetric(pos, h, offsets, indices)
+    counts = _symmetric_counts(pos, h, offsets, indices)
     out = np.zeros(len(h) + 1, dtype=np.int64)
     out[1:] = np.cumsum(counts)
-    return out, indices[keep]
+    return out, _symmetric_fill(pos, h, offsets, indices, out)
+
+
+@numba.njit(cache=True, inline="always")
+def _inside(pos, h, a, b):
+    dx, dy, dz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+    reach = 2.0 * max(h[a], h[b])  # as ball_others forms it
+    return dx * dx + dy * dy + dz * dz < reach * reach
 
 
 @numba.njit(parallel=True, cache=True)
-def _keep_symmetric(pos, h, offsets, indices):
+def _symmetric_counts(pos, h, offsets, indices):
     n = pos.shape[0]
-    keep = np.empty(indices.size, np.bool_)
     counts = np.zeros(n, np.int64)
     for a in prange(n):
+        count = 0
         for k in range(offsets[a], offsets[a + 1]):
-            b = indices[k]
-            dx, dy, dz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
-            reach = 2.0 * max(h[a], h[b])  # as ball_others forms it
-            keep[k] = dx * dx + dy * dy + dz * dz < reach * reach
-            counts[a] += keep[k]
-    return keep, counts
+            count += _inside(pos, h, a, indices[k])
+        counts[a] = count
+    return counts
+
+
+@numba.njit(parallel=True, cache=True)
+def _symmetric_fill(pos, h, offsets, indices, out_offsets):
+    n = pos.shape[0]
+    out = np.empty(out_offsets[n], np.int64)
+    for a in prange(n):
+        m, end = out_offsets[a], out_offsets[a + 1]
+        for k in range(offsets[a], offsets[a + 1]):
+            if m < end:  # predictable; the test itself is not, so it only moves m
+                out[m] = indices[k]
+            m += _inside(pos, h, a, indices[k])
+    return out
 
 
 # --- row sorting ----------------------------------------------------------------------------
