@@ -39,6 +39,7 @@ from stages.spacetime.refinement import fill_fine_ghosts, fill_mirror_ghosts, re
 
 TMUNU_FIELDS = ("T_tt", "T_tx", "T_ty", "T_tz", "T_xx", "T_xy", "T_xz", "T_yy", "T_yz", "T_zz")
 PARITY = tensor_parity(TMUNU_FIELDS)  # 't' is no axis letter: only spatial indices flip
+assert bv.NSOURCE == len(TMUNU_FIELDS)  # mesh_sources turns a T_munu grid into the sources
 # spatial index pairs of the six T_ij, as in bssn_vars.PAIRS
 _I = np.array([0, 0, 0, 1, 1, 2], dtype=np.int64)
 _J = np.array([0, 1, 2, 1, 2, 2], dtype=np.int64)
@@ -117,7 +118,8 @@ def folded(layout, pos, values, volume, h):
     return pos, values, volume, h
 
 
-def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kernel=None):
+def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kernel=None,
+                out=None):
     """(levels, 10, nx, ny, nz) T_munu on every level and the summed MOOD counters.
 
     The LRE-MOOD fit runs at the interior points only, and only where no finer level's
@@ -130,7 +132,8 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     space, not only the mesh's kept part, and are folded into it first (`folded`). The
     particles near a mirror plane get their images, which the points next to the plane reach.
     sph_kernel: the particles' kernel, to let the matter end at their surface (lre_mood,
-    "Surface")."""
+    "Surface"). out: a (levels, 10, nx, ny, nz) array to fill and return (every point is
+    written), instead of a new one."""
     pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
     if full_set:
         pos, vals, vol, hh = folded(layout, pos, vals, vol, hh)
@@ -147,18 +150,21 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     _mark_reached(pos, hh, origin + g * dx[:, None], dx, reached)
     covered = covered_points(layout)
     fit = (reached & ~covered).reshape(-1)
-    est = np.zeros((len(points), vals.shape[1]))
-    est[fit], _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points[fit], p_max=p_max,
-                                                positive=(0,), fill_kernel=sph_kernel)
+    fitted = np.flatnonzero(fit)
+    est, _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points[fitted], p_max=p_max,
+                                           positive=(0,), fill_kernel=sph_kernel)
     totals["restricted"] = int(np.count_nonzero(covered))
-    skipped = len(points) - totals["restricted"] - int(np.count_nonzero(fit))
+    skipped = len(points) - totals["restricted"] - fitted.size
     totals["points"] += skipped + totals["restricted"]
     totals["vacuum"] += skipped
-    inner = tuple(layout.interior(d) for d in range(3))
-    out = layout.empty(10)
-    n_inner = [s.stop - s.start for s in inner]
-    out[(slice(None), slice(None), *inner)] = \
-        est.T.reshape(10, layout.levels, *n_inner).swapaxes(0, 1)
+    shape = (layout.levels, 10, *layout.shape)
+    if out is None:
+        out = np.zeros(shape)
+    elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise ValueError(f"out must be a C-contiguous float64 array of shape {shape}")
+    else:
+        out.fill(0.0)
+    _scatter(out, fitted, est, reached.shape[1:], g)
     for level in range(layout.levels - 1, 0, -1):
         restrict(out, layout, level)
     for level in range(layout.levels):
@@ -222,6 +228,23 @@ def _index_range(x, h, first, dx, n):
 
 
 @numba.njit(cache=True, parallel=True)
+def _scatter(out, fitted, est, n_inner, g):
+    """out[level, :, g + i, g + j, g + k] = est[q] for the interior point fitted[q], numbered
+    level by level in C order over the n_inner interior points per axis (interior_points)."""
+    ni, nj, nk = n_inner
+    per_level = ni * nj * nk
+    for q in prange(fitted.size):
+        p = fitted[q]
+        level = p // per_level
+        rem = p - level * per_level
+        i = rem // (nj * nk)
+        j = (rem - i * nj * nk) // nk
+        k = rem - i * nj * nk - j * nk
+        for c in range(est.shape[1]):
+            out[level, c, g + i, g + j, g + k] = est[q, c]
+
+
+@numba.njit(cache=True, parallel=True)
 def _sources(T, adm, out):
     nx, ny, nz = T.shape[1], T.shape[2], T.shape[3]
     for i in prange(nx):
@@ -245,10 +268,19 @@ def _sources(T, adm, out):
                     out[bv.S_TEN + q, i, j, k] = T[4 + q, i, j, k]
 
 
-def bssn_sources(T, adm):
+def bssn_sources(T, adm, out=None):
     """(NSOURCE, ...) rho, S_i, S_ij from T_munu (10, ...) and the ADM fields (10, ...) of a
-    level (mesh.ADM_FIELDS order)."""
+    level (mesh.ADM_FIELDS order). out: the array to write, which may be T itself (each
+    point's components are read before they are overwritten)."""
     T, adm = (np.ascontiguousarray(a, dtype=np.float64) for a in (T, adm))
-    out = np.empty((bv.NSOURCE, *T.shape[1:]))
+    if out is None:
+        out = np.empty((bv.NSOURCE, *T.shape[1:]))
     _sources(T, adm, out)
     return out
+
+
+def mesh_sources(T, adm):
+    """bssn_sources on every level of T (levels, 10, ...), in place: T becomes the sources."""
+    for level in range(T.shape[0]):
+        bssn_sources(T[level], adm[level], out=T[level])
+    return T

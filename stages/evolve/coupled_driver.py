@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from stages.coupling.tmunu import bssn_sources, map_to_mesh, particle_tmunu
+from stages.coupling.tmunu import map_to_mesh, mesh_sources, particle_tmunu
 from stages.errors import SimulationError, UserInputError
 from stages.evolve.driver import Run
 from stages.evolve.run_common import Psi4Record
@@ -52,6 +52,7 @@ class CoupledRun(Run):
         self.weights = bd.composite_weights(self.layout)
         self.mapping = {}  # MOOD counters summed over the run
         self._sources0 = None
+        self._sources = None  # the source buffers of _source_buffer
         self._buffers = None  # the rate and the two stage states, reused from step to step
         self.psi4 = None
         if "gw" in scene:
@@ -87,25 +88,32 @@ class CoupledRun(Run):
         return EvolvingSpacetime(layout, u)
 
     # --- one stage ------------------------------------------------------------------------
-    def _matter(self, ev, s):
-        """(levels, NSOURCE, ...) BSSN sources from the particles of an evaluation."""
+    def _matter(self, ev, s, stage):
+        """(levels, NSOURCE, ...) BSSN sources from the particles of an evaluation: T_munu
+        mapped into the stage's source buffer, then turned into the sources in place."""
         t0 = time.perf_counter()
         T = particle_tmunu(ev.metric.g, ev.v, ev.n, ev.u, ev.p)
         grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, full_set=True,
-                                   sph_kernel=self.params.kernel)
+                                   sph_kernel=self.params.kernel, out=self._source_buffer(stage))
         for k, c in counts.items():
             self.mapping[k] = self.mapping.get(k, 0) + c
         self._counts = counts
-        adm = self.spacetime.adm
-        src = np.stack([bssn_sources(grid[level], adm[level])
-                        for level in range(self.layout.levels)])
+        src = mesh_sources(grid, self.spacetime.adm)
         ev.timing["lre_mood"] = time.perf_counter() - t0
         return src
+
+    def _source_buffer(self, stage):
+        """The sources of stage 0 (kept for the step's constraint norms) and of the later
+        stages (each consumed by its own right-hand side): two buffers, reused every step."""
+        shape = (self.layout.levels, 10, *self.layout.shape)
+        if self._sources is None or self._sources[0].shape != shape:
+            self._sources = [np.zeros(shape) for _ in range(2)]
+        return self._sources[min(stage, 1)]
 
     def _complete(self, ev, s, K, stage):
         """Steps 2-4 of the module doc for an evaluation whose primitives are known."""
         self._checked_primitives(ev, stage)
-        src = self._matter(ev, s)
+        src = self._matter(ev, s, stage)
         t0 = time.perf_counter()
         k = self.bssn.rhs(self.u, self._buffer(0), src)
         t1 = time.perf_counter()

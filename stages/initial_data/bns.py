@@ -145,9 +145,7 @@ def particle_sources(layout, data, particles, kernel="wendland_c6"):
     mapped, counters = tmunu.map_to_mesh(layout, p["position"], t, p["baryon_number"] / p["N_star"],
                                          p["smoothing_length"], full_set=True,
                                          sph_kernel=kernel)
-    src = np.stack([tmunu.bssn_sources(mapped[level], data[level, :10])
-                    for level in range(layout.levels)])
-    return src, counters
+    return tmunu.mesh_sources(mapped, data[:, :10]), counters
 
 
 def adm_mass_surface(u, layout, fraction=0.8):
