@@ -4,11 +4,12 @@ particles each by default, 100 neighbours) centred at x = +-15.2 M (45 km apart)
 levels of 64 points per direction in bitant symmetry with the finest level's half-width 26 M
 (outer boundary 832 M), SSP-RK3 with the tov-dynamic scene's hydro and BSSN settings. The
 metric is the two TOV stars superposed (alpha - 1 and psi - 1 added; timing only: the merger's
-physics starts from LORENE data, not from this). Each row is the median over `--steps` coupled
+physics starts from LORENE data, not from this). Each row is the mean over `--steps` coupled
 steps after one compiling step, split into the SPH passes, con2prim, the metric at the
 particles (Hermite), LRE-MOOD, the BSSN right-hand side, ghosts (prolongation, mirror fills,
-restriction, algebraic constraints) and the per-step diagnostics ("output": constraint norms,
-SPH diagnostics), with the projected wall time for 10 ms of star time at the step's dt.
+restriction, algebraic constraints) and the diagnostics ("output": constraint norms, SPH
+diagnostics; a row every DIAGNOSTICS_EVERY, so every figure is the mean over the timed steps),
+with the projected wall time for 10 ms of star time at the step's dt.
 
 Rows are kept in the JSON by label; the first row is the baseline. `--baseline COMMIT`
 re-measures that commit beside the current tree in the same run: its tree is checked out into
@@ -32,6 +33,9 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "pipelines" / "scenes" / "tov-dynamic.toml"
 K_POLY, GAMMA, M_B = 123.71917795810697, 2.0, 1.625
 SEPARATION_KM = 45.0
+# A row of diagnostics (constraint norms among them) every 1 M, about every 5th step, as the
+# merger scene samples them; parts and steps are therefore averaged over the timed steps.
+DIAGNOSTICS_EVERY = 1.0
 PARTS = ("neighbours", "density", "gradients", "forces", "con2prim", "metric", "lre_mood",
          "bssn_rhs", "ghosts", "output")
 
@@ -128,7 +132,7 @@ class _Clock:
 
 
 def measure(particle_file, d, steps, points, levels, half_width, neighbours):
-    """One row: seconds per coupled step and its parts (medians over `steps`)."""
+    """One row: seconds per coupled step and its parts (means over `steps`)."""
     import numba
 
     from stages.evolve import coupled_driver
@@ -139,7 +143,8 @@ def measure(particle_file, d, steps, points, levels, half_width, neighbours):
     scene = load_scene(SCENE, [f"eos.K={K_POLY!r}", f"hydro.neighbours={neighbours}",
                                f"grid.levels={levels}", f"grid.points_per_level={points}",
                                f"grid.outer_boundary={outer!r}", "grid.symmetry='bitant'",
-                               "output.diagnostics=['energy', 'baryon_number', 'con2prim', 'constraints']"])
+                               "output.diagnostics=['energy', 'baryon_number', 'con2prim', 'constraints']",
+                               f"output.diagnostics_every={DIAGNOSTICS_EVERY!r}"])
     with tempfile.TemporaryDirectory() as tmp:
         run = _superposed_run(d).from_initial(scene, particle_file, Path(tmp) / "run")
     clock = _Clock()
@@ -183,7 +188,7 @@ def measure(particle_file, d, steps, points, levels, half_width, neighbours):
         per["lre_mood"].append(sum(ev.timing.get("lre_mood", 0.0) for ev in evs))
         for k in ("bssn_rhs", "ghosts", "output"):
             per[k].append(clock.t.get(k, 0.0))
-    med = {k: statistics.median(v) for k, v in per.items()}
+    med = {k: statistics.fmean(v) for k, v in per.items()}
     parts = {k: med[k] for k in PARTS}
     parts["other"] = med["step"] - sum(parts.values())
     dt = run.state.dt_prev

@@ -13,7 +13,8 @@ After each stage the BSSN state gets its algebraic constraints and ghosts, after
 restriction (stages.spacetime.bssn_evolution). Initial metric: the star's TOV solution as BSSN
 variables (K_ij = 0, beta = 0). The run directory adds metric.nc (the BSSN state at the last
 checkpoint, written right after checkpoint.h5 and with its time; a restart continues from the
-pair) to the particle driver's files, and the diagnostics add the minimum lapse on the mesh,
+pair) to the particle driver's files, and the diagnostics (a row every
+output.diagnostics_every, every step by default) add the minimum lapse on the mesh,
 the constraint norms when output.diagnostics asks for "constraints" (a Ricci pass over every
 level), and, with a [gw] table, the psi4 modes on spheres outside the star.
 """
@@ -63,6 +64,12 @@ class CoupledRun(Run):
             self.psi4 = Psi4Record(scene, self.layout, self.bssn.params.fd_order)
         if self.psi4 is not None and state is not None and state.step > 0:  # a restart
             self.psi4.restore(self.out / "diagnostics.nc", state.t)
+        # rows (and psi4) every output.diagnostics_every of time; con2prim_floored counts the
+        # floored evaluations since the last row
+        every = scene["output"]["diagnostics_every"]
+        self._next_row = (self.rows[-1]["time"] + every if self.rows
+                          else (state.t if state is not None else 0.0))
+        self._floored = 0
 
     @property
     def u(self):
@@ -179,15 +186,19 @@ class CoupledRun(Run):
             raise SimulationError(f"the metric became non-finite at t = {s.t + dt:.6g} "
                                   f"(step {s.step + 1})")
         new.t, new.step, new.s_prev, new.dt_prev, new.K = s.t + dt, s.step + 1, s_now, dt, K
-        row = self._diagnostics(s, ev0, dt, ev0.floored + ev1.floored + ev2.floored, ev1)
-        if "constraints" in self.diagnostics:  # a Ricci pass over every level: on request
-            row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
-                                       self._sources0)
-        row["min_lapse_mesh"] = bd.min_lapse(u, self.layout)
-        row |= {f"lre_{k}": v for k, v in counts0.items()}
-        if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
-            self.psi4.record(s.t, u)
-        self.rows.append(row)
+        self._floored += ev0.floored + ev1.floored + ev2.floored
+        if s.t >= self._next_row - 1e-12 * max(1.0, s.t):  # output.diagnostics_every
+            row = self._diagnostics(s, ev0, dt, self._floored, ev1)
+            if "constraints" in self.diagnostics:  # a Ricci pass over every level: on request
+                row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
+                                           self._sources0)
+            row["min_lapse_mesh"] = bd.min_lapse(u, self.layout)
+            row |= {f"lre_{k}": v for k, v in counts0.items()}
+            if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
+                self.psi4.record(s.t, u)
+            self.rows.append(row)
+            self._floored = 0
+            self._next_row = s.t + self.scene["output"]["diagnostics_every"]
         self.state = new
         self.spacetime.update(u_new)
         return ev0

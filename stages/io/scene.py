@@ -174,8 +174,10 @@ SCHEMA = {
     }),
     "output": Table("what is written and measured", {
         "snapshot_every": Key("time", 0.1, "time between snapshots", check=_gt(0)),
-        "diagnostics_every": Key("time", 0.0, "time between rows of the metric's diagnostics "
-                                 "(bssn scenes); 0: every step", check=_ge(0)),
+        "diagnostics_every": Key("time", 0.0, "time between rows of the diagnostics of bssn "
+                                 "scenes, with or without particles (constraint norms and psi4 "
+                                 "are computed for those rows only); 0: every step",
+                                 check=_ge(0)),
         "checkpoint_every": Key("time", 0.1, "time between checkpoints", check=_gt(0)),
         "diagnostics": Key("list[str]",
                            ("energy", "momentum", "baryon_number", "con2prim", "dissipation"),
@@ -501,9 +503,12 @@ def check_scene(path, overrides=()):
     else:
         periodic = ", ".join(scene["domain"]["periodic"]) or "none"
         lines.append(f"domain: periodic in {periodic}")
+    every = ""
+    if scene["scene"]["spacetime"] == "bssn":
+        every = " every " + (_time(out["diagnostics_every"]) if out["diagnostics_every"] else "step")
     lines.append(f"output: snapshots every {_time(out['snapshot_every'])}, checkpoints every "
                  f"{_time(out['checkpoint_every'])}, diagnostics "
-                 f"{', '.join(out['diagnostics']) or 'none'}")
+                 f"{', '.join(out['diagnostics']) or 'none'}{every}")
     return "\n".join(lines)
 
 

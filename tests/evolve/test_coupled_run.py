@@ -65,6 +65,27 @@ def test_constraint_norms_only_on_request(star, tmp_path):
                             for r in run.rows)
 
 
+def test_diagnostics_every_thins_the_rows_not_the_evolution(star, tmp_path):
+    """output.diagnostics_every: rows (with their constraint norms and psi4) only every that
+    much time, the same values there as in a run with a row per step, the same evolution."""
+    runs = {}
+    for every in (0.0, 0.5):
+        scene = load_scene(SCENE, [*SMALL, "gw.radii=[9.0]",
+                                   f"output.diagnostics_every={every}"])
+        runs[every] = CoupledRun.from_initial(scene, star, tmp_path / str(every))
+        runs[every].run()
+    full, thin = runs[0.0], runs[0.5]
+    assert np.array_equal(full.state.S, thin.state.S) and np.array_equal(full.u, thin.u)
+    times = [r["time"] for r in thin.rows]
+    assert len(times) >= 3 and np.all(np.diff(times) >= 0.5 - 1e-12) and len(times) < len(full.rows)
+    by_time = {r["time"]: r for r in full.rows}
+    for r in thin.rows:
+        assert r["H_L2"] == by_time[r["time"]]["H_L2"]
+    assert sum(r["con2prim_floored"] for r in thin.rows) <= sum(r["con2prim_floored"]
+                                                                 for r in full.rows)
+    assert thin.psi4.times == times
+
+
 def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     def run(*args):
         return CliRunner().invoke(evolve.main, [SCENE, *SMALL, "output.checkpoint_every=0.5",
