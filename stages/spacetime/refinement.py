@@ -151,20 +151,33 @@ def restrict(data, layout, level):
     """Coarse points of level - 1 whose 2^3 children lie in the interior of `level` take the
     children's average."""
     g = layout.ghost
-    fine = data[level]
-    sl = tuple(slice(g, layout.shape[d] - g) for d in range(3))
-    inner = fine[(slice(None), *sl)]
-    nv = inner.shape[0]
-    m = [s // 2 for s in inner.shape[1:]]
-    avg = inner.reshape(nv, m[0], 2, m[1], 2, m[2], 2).mean(axis=(2, 4, 6))
+    m = [(layout.shape[d] - 2 * g) // 2 for d in range(3)]
     # the first interior fine cell's parent in coarse index space
-    start = []
+    start = np.empty(3, np.int64)
     for d in range(3):
         xf0 = layout.axis(level, d)[g]
         xc = layout.axis(level - 1, d)
-        start.append(int(np.argmin(np.abs(xc - (xf0 + 0.5 * layout.dx(level))))))
-    target = tuple(slice(s, s + n) for s, n in zip(start, m, strict=True))
-    data[level - 1][(slice(None), *target)] = avg
+        start[d] = int(np.argmin(np.abs(xc - (xf0 + 0.5 * layout.dx(level)))))
+    _restrict(data[level], data[level - 1], g, start, np.array(m, np.int64))
+
+
+@numba.njit(cache=True, parallel=True)
+def _restrict(fine, coarse, g, start, m):
+    """coarse[:, start + (i, j, k)] = the mean of fine[:, g + 2 (i, j, k) + {0, 1}^3]."""
+    nv = fine.shape[0]
+    for task in prange(nv * m[0]):
+        v = task // m[0]
+        i = task - v * m[0]
+        fi = g + 2 * i
+        for j in range(m[1]):
+            fj = g + 2 * j
+            for k in range(m[2]):
+                fk = g + 2 * k
+                lo = (fine[v, fi, fj, fk] + fine[v, fi, fj, fk + 1]) + (
+                    fine[v, fi, fj + 1, fk] + fine[v, fi, fj + 1, fk + 1])
+                hi = (fine[v, fi + 1, fj, fk] + fine[v, fi + 1, fj, fk + 1]) + (
+                    fine[v, fi + 1, fj + 1, fk] + fine[v, fi + 1, fj + 1, fk + 1])
+                coarse[v, start[0] + i, start[1] + j, start[2] + k] = 0.125 * (lo + hi)
 
 
 def fill_mirror_ghosts(level_data, layout, parity):
@@ -173,11 +186,31 @@ def fill_mirror_ghosts(level_data, layout, parity):
     for d, mirrored in enumerate(layout.mirrored):
         if not mirrored:
             continue
-        src = [slice(None)] * 4
-        dst = [slice(None)] * 4
-        dst[d + 1] = slice(0, g)
-        src[d + 1] = slice(2 * g - 1, g - 1, -1)  # interior g .. 2g-1, reversed
-        level_data[tuple(dst)] = level_data[tuple(src)] * parity[:, d].reshape(-1, 1, 1, 1)
+        _mirror(level_data, d, g, np.ascontiguousarray(parity[:, d], dtype=np.float64))
+
+
+@numba.njit(cache=True, parallel=True)
+def _mirror(data, d, g, sign):
+    """data[v] at index q < g along axis d = sign[v] x data[v] at 2g - 1 - q (the interior
+    g .. 2g - 1, reversed)."""
+    nv, nx, ny, nz = data.shape
+    for task in prange(nv * g):
+        v = task // g
+        q = task - v * g
+        src = 2 * g - 1 - q
+        sv = sign[v]
+        if d == 0:
+            for j in range(ny):
+                for k in range(nz):
+                    data[v, q, j, k] = sv * data[v, src, j, k]
+        elif d == 1:
+            for i in range(nx):
+                for k in range(nz):
+                    data[v, i, q, k] = sv * data[v, i, src, k]
+        else:
+            for i in range(nx):
+                for j in range(ny):
+                    data[v, i, j, q] = sv * data[v, i, j, src]
 
 
 def fill_periodic_ghosts(level_data, ghost, axes=(0, 1, 2)):
