@@ -177,6 +177,7 @@ def measure(particle_file, d, steps, points, levels, half_width, neighbours):
     run._complete = spy
     run.step(1e9)  # compile
     per = {k: [] for k in (*PARTS, "step")}
+    rows0 = len(run.rows)
     for _ in range(steps):
         evs.clear()
         clock.t = {}
@@ -197,6 +198,9 @@ def measure(particle_file, d, steps, points, levels, half_width, neighbours):
 
     return {"seconds_per_step": med["step"], "tree": str(Path(stages.__file__).parents[1]), "projected_hours_10ms": steps_10ms * med["step"] / 3600,
             "parts": parts, "dt": dt, "steps_10ms": steps_10ms,
+            # 0 where the tree makes a row every step anyway (commits before the cadence)
+            "diagnostics_every": DIAGNOSTICS_EVERY if len(run.rows) - rows0 < steps else 0.0,
+            "statistic": "mean",
             "n_particles": len(run.state.x), "threads": numba.config.NUMBA_NUM_THREADS,
             "mesh": {"levels": levels, "points_per_level": points, "outer_boundary": outer,
                      "symmetry": "bitant", "finest_half_width": half_width}}

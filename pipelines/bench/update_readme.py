@@ -252,14 +252,21 @@ def table_bench_bns(r):
              f"apart, {m['levels']} levels of {m['points_per_level']}^3 in {m['symmetry']} "
              f"symmetry, finest half-width {m['finest_half_width']:g} M, outer boundary "
              f"{m['outer_boundary']:g} M; dt = {r['rows'][-1]['dt']:.4g} M, "
-             f"{r['rows'][-1]['steps_10ms']:.0f} steps for 10 ms; medians over the timed steps; "
-             f"the first row is the baseline, re-measured in the same run.", "",
-             "| row | commit | s/step | h for 10 ms | speed-up | " + " | ".join(parts) + " |",
-             "|---|---|---|---|---|" + "---|" * len(parts)]
+             f"{r['rows'][-1]['steps_10ms']:.0f} steps for 10 ms; the first row is the "
+             f"baseline, re-measured in the same run. Diagnostics: how often the run makes a row "
+             f"of them (constraint norms included), and whether the figures are means or medians "
+             f"over the timed steps.", "",
+             "| row | commit | diagnostics | s/step | h for 10 ms | speed-up | "
+             + " | ".join(parts) + " |",
+             "|---|---|---|---|---|---|" + "---|" * len(parts)]
     base = r["rows"][0]["seconds_per_step"]
     for row in r["rows"]:
-        lines.append(f"| {row['label']} | {row['commit']} | {row['seconds_per_step']:.2f} | "
-                     f"{row['projected_hours_10ms']:.1f} | {base / row['seconds_per_step']:.2f} | "
+        every = row.get("diagnostics_every")
+        cadence = (f"every {every:g} M" if every else "every step") + ", " + row.get(
+            "statistic", "median")
+        lines.append(f"| {row['label']} | {row['commit']} | {cadence} | "
+                     f"{row['seconds_per_step']:.2f} | {row['projected_hours_10ms']:.1f} | "
+                     f"{base / row['seconds_per_step']:.2f} | "
                      + " | ".join(f"{row['parts'][k]:.2f}" for k in parts) + " |")
     return "\n".join(lines)
 
