@@ -287,12 +287,13 @@ def main():
         d = make_particles(pfile, args.particles, args.neighbours)
     old = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {"rows": []}
     rows = old["rows"]
+    run_id = time.strftime("%Y-%m-%dT%H:%M:%S")  # rows of one run share it (speed-ups)
     if args.baseline:
-        base = measure_commit(args.baseline, args, pfile, d) | {"label": "baseline"}
+        base = measure_commit(args.baseline, args, pfile, d) | {"label": "baseline", "run": run_id}
         _print(base)
         rows = [base] + [r for r in rows if r["label"] != "baseline"]
     row = measure(pfile, d, args.steps, args.points, args.levels, args.half_width,
-                  args.neighbours) | {"label": args.label, "commit": _commit(ROOT)}
+                  args.neighbours) | {"label": args.label, "commit": _commit(ROOT), "run": run_id}
     _print(row)
     if rows and rows[0]["label"] == "baseline":
         row["speedup_vs_baseline"] = rows[0]["seconds_per_step"] / row["seconds_per_step"]

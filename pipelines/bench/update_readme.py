@@ -253,7 +253,7 @@ def table_bench_bns(r):
              f"symmetry, finest half-width {m['finest_half_width']:g} M, outer boundary "
              f"{m['outer_boundary']:g} M; dt = {r['rows'][-1]['dt']:.4g} M, "
              f"{r['rows'][-1]['steps_10ms']:.0f} steps for 10 ms; the first row is the "
-             f"baseline, re-measured in the same run. Diagnostics: how often the run makes a row "
+             f"baseline; speed-ups are given for the rows measured in the same run as it. Diagnostics: how often the run makes a row "
              f"of them (constraint norms included), and whether the figures are means or medians "
              f"over the timed steps.", "",
              "| row | commit | diagnostics | s/step | h for 10 ms | speed-up | "
@@ -266,7 +266,9 @@ def table_bench_bns(r):
             "statistic", "median")
         lines.append(f"| {row['label']} | {row['commit']} | {cadence} | "
                      f"{row['seconds_per_step']:.2f} | {row['projected_hours_10ms']:.1f} | "
-                     f"{base / row['seconds_per_step']:.2f} | "
+                     + (f"{base / row['seconds_per_step']:.2f}"
+                        if row.get("run") and row.get("run") == r["rows"][0].get("run")
+                        else "–") + " | "
                      + " | ".join(f"{row['parts'][k]:.2f}" for k in parts) + " |")
     return "\n".join(lines)
 
