@@ -90,21 +90,13 @@ def _exponents(degree):
             for i in range(deg, -1, -1) for j in range(deg - i, -1, -1)]
 
 
-def _tables(p_max):
-    """Index tables for the monomials xi^e of degree <= 2 p_max (graded, so those of degree
-    <= p come first): each is its parent's times one coordinate, m_a = m_parent[a] xi_axis[a],
-    and M_ab = sum_b w_b xi^(e_a + e_b) is the moment number pair[a, b]."""
+def _moment_pairs(p_max):
+    """pair[a, b]: the number of the monomial xi^(e_a + e_b) among those of degree <= 2 p_max
+    (graded as _exponents), so that the moment matrix is M_ab = mom[pair[a, b]]."""
     exps = _exponents(2 * p_max)
     index = {e: a for a, e in enumerate(exps)}
-    parent = np.zeros(len(exps), np.int64)
-    axis = np.zeros(len(exps), np.int64)
-    for a, e in enumerate(exps[1:], start=1):
-        d = next(d for d in range(3) if e[d] > 0)
-        axis[a] = d
-        parent[a] = index[tuple(e[k] - (k == d) for k in range(3))]
     basis = exps[:N_TERMS[p_max]]
-    pair = np.array([[index[tuple(np.add(ea, eb))] for eb in basis] for ea in basis], np.int64)
-    return parent, axis, pair
+    return np.array([[index[tuple(np.add(ea, eb))] for eb in basis] for ea in basis], np.int64)
 
 
 # The volume fraction at and above which a point counts as inside the particles. Measured on
@@ -115,7 +107,7 @@ def _tables(p_max):
 FILL_FULL = 1.0
 
 # 165 distinct moments build the 35 x 35 matrix of p = 4: a quarter of the products.
-_PARENT, _AXIS, _PAIR = _tables(P_MAX)
+_PAIR = _moment_pairs(P_MAX)
 
 
 def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extrema_tol=0.01,
@@ -154,7 +146,7 @@ def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extr
                                     tree.end, tree.lo, tree.hi, fill_kid)
     out, order, flags = _fit(points, radius, count, tree.pos, values[tree.perm], tvol,
                              tree.start, tree.end, tree.lo, tree.hi, p_max, mask, tol,
-                             float(cond_max), kid, _PARENT, _AXIS, _PAIR)
+                             float(cond_max), kid, _PAIR)
     if fill_kernel is not None:
         out *= np.minimum(fill / FILL_FULL, 1.0)[:, None]
     return out, order, _counters(order, flags, p_max)
@@ -329,24 +321,38 @@ def _supports(points, tpos, th, tvol, node_hmax, start, end, lo, hi, fill_kid):
 
 
 @numba.njit(cache=True)
-def _design(x, y, z, r, idx, c, tpos, tvol, kid, parent, axis, nt, n_mom, phi, wts, xi, mono,
-            mom):
+def _design(x, y, z, r, idx, c, tpos, tvol, kid, degree, nt, n_mom, phi, wts, mono, mom):
     """Weights w_b = V_b W(|xi_b|), monomials phi[b, :nt] of xi_b = (r_b - r_g) / r, and the
-    moments mom[:n_mom] = sum_b w_b xi_b^e of degree up to twice that of the basis."""
+    moments mom[:n_mom] = sum_b w_b xi_b^e of degree up to `degree` (twice the basis').
+
+    In the graded order of _exponents the monomials of degree d are, in order, x times all of
+    degree d - 1, y times the last d of them (those free of x) and z times the last one: three
+    contiguous products per degree, which vectorise (unsigned offsets: no wrap-around test)."""
     inv = 1.0 / r
-    mom[:n_mom] = 0.0
+    for a in range(n_mom):
+        mom[a] = 0.0
     mono[0] = 1.0
+    one = np.uint64(1)
     for k in range(c):
         i = idx[k]
-        xi[0], xi[1], xi[2] = (tpos[i, 0] - x) * inv, (tpos[i, 1] - y) * inv, (tpos[i, 2] - z) * inv
-        wk = tvol[i] * w(np.sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]), 0.5, kid)
+        x0, x1, x2 = (tpos[i, 0] - x) * inv, (tpos[i, 1] - y) * inv, (tpos[i, 2] - z) * inv
+        wk = tvol[i] * w(np.sqrt(x0 * x0 + x1 * x1 + x2 * x2), 0.5, kid)
         wts[k] = wk  # kernel support 2h = 1 in units of R_g
-        for a in range(1, n_mom):
-            mono[a] = mono[parent[a]] * xi[axis[a]]
-        for a in range(nt):
-            phi[k, a] = mono[a]
+        prev = np.uint64(0)  # where degree d - 1 starts
+        for d in range(1, degree + 1):
+            du = np.uint64(d)
+            n_prev = np.uint64(d * (d + 1) // 2)  # monomials of degree d - 1
+            start = prev + n_prev
+            for q in range(n_prev):
+                mono[start + q] = mono[prev + q] * x0
+            for q in range(du):
+                mono[start + n_prev + q] = mono[start - du + q] * x1
+            mono[start + n_prev + du] = mono[start - one] * x2
+            prev = start
         for a in range(n_mom):
             mom[a] += wk * mono[a]
+        for a in range(nt):
+            phi[k, a] = mono[a]
 
 
 @numba.njit(cache=True)
@@ -451,7 +457,7 @@ def _top_order(c, p_max):
 
 @numba.njit(parallel=True, cache=True)
 def _fit(points, radius, count, tpos, tval, tvol, start, end, lo, hi, p_max, positive, tol,
-         cond_max, kid, parent, axis, pair):
+         cond_max, kid, pair):
     """MOOD loop at every point: (out (m, ncomp), order (m,) int8, reason flags (m,) int8)."""
     m, ncomp = points.shape[0], tval.shape[1]
     nt_max = N_TERMS[p_max]
@@ -468,9 +474,8 @@ def _fit(points, radius, count, tpos, tval, tvol, start, end, lo, hi, p_max, pos
         idx = np.empty(cap, np.int64)
         phi = np.empty((cap, nt_max))
         wts = np.empty(cap)
-        xi = np.empty(3)
-        mono = np.empty(parent.size)
-        mom = np.empty(parent.size)
+        mono = np.empty(N_TERMS[2 * P_MAX])
+        mom = np.empty(N_TERMS[2 * P_MAX])
         mat = np.empty((nt_max, nt_max))
         chol = np.empty((nt_max, nt_max))
         linv = np.empty((nt_max, nt_max))
@@ -491,8 +496,8 @@ def _fit(points, radius, count, tpos, tval, tvol, start, end, lo, hi, p_max, pos
             if p_top < p_max:
                 flags[g] |= _FEW
             nt = N_TERMS[p_top]
-            _design(x, y, z, r, idx, c, tpos, tvol, kid, parent, axis, nt, N_TERMS[2 * p_top],
-                    phi, wts, xi, mono, mom)
+            _design(x, y, z, r, idx, c, tpos, tvol, kid, 2 * p_top, nt, N_TERMS[2 * p_top],
+                    phi, wts, mono, mom)
             _ranges(c, idx, tval, t_min, t_max)
             n_ok = 1
             if p_top > 0:
