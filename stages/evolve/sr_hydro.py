@@ -222,6 +222,19 @@ def forces(n_real, pos, nu, h, N, P, v, u, n, cs, K, cmat, use_matrix, grad_v, g
     return dS, de, vsig_max
 
 
+@numba.njit(cache=True, inline="always")  # a call per pair costs 40 % of the pass
+def _pair_gradient(c, hc, r, d0, d1, d2, cmat, use_matrix, kid):
+    """G^c_ab with the smoothing length h_c of particle c, d = r_b - r_a: C_c d W_ab(h_c), or
+    the kernel gradient dW/dr(h_c) (r_a - r_b)/r where C_c is singular."""
+    if use_matrix[c]:
+        wc = w(r, hc, kid)
+        return ((cmat[c, 0, 0] * d0 + cmat[c, 0, 1] * d1 + cmat[c, 0, 2] * d2) * wc,
+                (cmat[c, 1, 0] * d0 + cmat[c, 1, 1] * d1 + cmat[c, 1, 2] * d2) * wc,
+                (cmat[c, 2, 0] * d0 + cmat[c, 2, 1] * d1 + cmat[c, 2, 2] * d2) * wc)
+    f = -dw_dr(r, hc, kid) / r
+    return f * d0, f * d1, f * d2
+
+
 @numba.njit(cache=True)
 def _pair_row(a, n_real, pos, nu, h, N, pn, v, u, n, cs, K, cmat, use_matrix, grad_v, grad_u,
               pc, ec, offsets, indices, kid, t, reconstruct, conduct_at_rest, ac):
@@ -244,22 +257,8 @@ def _pair_row(a, n_real, pos, nu, h, N, pn, v, u, n, cs, K, cmat, use_matrix, gr
         d2 = pos[b, 2] - xa2
         r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         hb = h[b]
-        if use_matrix[a]:
-            wa = w(r, ha, kid)
-            ga0 = (cmat[a, 0, 0] * d0 + cmat[a, 0, 1] * d1 + cmat[a, 0, 2] * d2) * wa
-            ga1 = (cmat[a, 1, 0] * d0 + cmat[a, 1, 1] * d1 + cmat[a, 1, 2] * d2) * wa
-            ga2 = (cmat[a, 2, 0] * d0 + cmat[a, 2, 1] * d1 + cmat[a, 2, 2] * d2) * wa
-        else:
-            f = -dw_dr(r, ha, kid) / r
-            ga0, ga1, ga2 = f * d0, f * d1, f * d2
-        if use_matrix[b]:
-            wb = w(r, hb, kid)
-            gb0 = (cmat[b, 0, 0] * d0 + cmat[b, 0, 1] * d1 + cmat[b, 0, 2] * d2) * wb
-            gb1 = (cmat[b, 1, 0] * d0 + cmat[b, 1, 1] * d1 + cmat[b, 1, 2] * d2) * wb
-            gb2 = (cmat[b, 2, 0] * d0 + cmat[b, 2, 1] * d1 + cmat[b, 2, 2] * d2) * wb
-        else:
-            f = -dw_dr(r, hb, kid) / r
-            gb0, gb1, gb2 = f * d0, f * d1, f * d2
+        ga0, ga1, ga2 = _pair_gradient(a, ha, r, d0, d1, d2, cmat, use_matrix, kid)
+        gb0, gb1, gb2 = _pair_gradient(b, hb, r, d0, d1, d2, cmat, use_matrix, kid)
         pb = pn[b]
         vb0, vb1, vb2 = v[b, 0], v[b, 1], v[b, 2]
         f0 = pa * ga0 + pb * gb0
