@@ -26,7 +26,7 @@ import numpy as np
 from stages.coupling.tmunu import map_to_mesh, mesh_sources, particle_tmunu
 from stages.errors import SimulationError, UserInputError
 from stages.evolve.driver import Run
-from stages.evolve.run_common import Psi4Record
+from stages.evolve.run_common import Psi4Record, RowSchedule
 from stages.evolve.vacuum_driver import bssn_params
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
@@ -66,9 +66,7 @@ class CoupledRun(Run):
             self.psi4.restore(self.out / "diagnostics.nc", state.t)
         # rows (and psi4) every output.diagnostics_every of time; con2prim_floored counts the
         # floored evaluations since the last row
-        every = scene["output"]["diagnostics_every"]
-        self._next_row = (self.rows[-1]["time"] + every if self.rows
-                          else (state.t if state is not None else 0.0))
+        self.schedule = RowSchedule(scene["output"]["diagnostics_every"])
         self._floored = 0
 
     @property
@@ -187,7 +185,7 @@ class CoupledRun(Run):
                                   f"(step {s.step + 1})")
         new.t, new.step, new.s_prev, new.dt_prev, new.K = s.t + dt, s.step + 1, s_now, dt, K
         self._floored += ev0.floored + ev1.floored + ev2.floored
-        if s.t >= self._next_row - 1e-12 * max(1.0, s.t):  # output.diagnostics_every
+        if self.schedule.due(s.t, self.rows):
             row = self._diagnostics(s, ev0, dt, self._floored, ev1)
             if "constraints" in self.diagnostics:  # a Ricci pass over every level: on request
                 row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
@@ -198,7 +196,7 @@ class CoupledRun(Run):
                 self.psi4.record(s.t, u)
             self.rows.append(row)
             self._floored = 0
-            self._next_row = s.t + self.scene["output"]["diagnostics_every"]
+            self.schedule.made(s.t)
         self.state = new
         self.spacetime.update(u_new)
         return ev0

@@ -15,6 +15,27 @@ def next_multiple(t, every):
     return (math.floor(t / every + 1e-9) + 1) * every
 
 
+class RowSchedule:
+    """When a bssn run's next row of diagnostics is due: every `every` of time (0: every step).
+    The first call takes the rows already made (a restart's restored ones), so a restarted run
+    keeps the continuous run's row times; a row that already exists at t is not made again."""
+
+    def __init__(self, every):
+        self.every = every
+        self.next = None
+
+    def due(self, t, rows):
+        if self.next is None:
+            self.next = rows[-1]["time"] + self.every if rows else t
+        if rows and rows[-1]["time"] == t:
+            return False
+        return t >= self.next - 1e-12 * max(1.0, t)
+
+    def made(self, t):
+        """A row was made at t."""
+        self.next = t + self.every
+
+
 def check_same_physics(scene, old, path, tables):
     """A restart must continue the same physics: the tables of the resolved scene `old` that
     wrote the checkpoint must equal the scene's, but for t_end and the name."""

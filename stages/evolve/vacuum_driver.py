@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from stages.errors import SimulationError, UserInputError
-from stages.evolve.run_common import Psi4Record, check_same_physics, next_multiple
+from stages.evolve.run_common import Psi4Record, RowSchedule, check_same_physics, next_multiple
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.io.timeseries import read_timeseries, write_timeseries
@@ -79,7 +79,7 @@ class VacuumRun:
         self.rows = rows or []
         self.progress = progress
         self.wall = 0.0
-        self._next_row = t
+        self.schedule = RowSchedule(scene["output"]["diagnostics_every"])
         self.psi4 = (Psi4Record(scene, self.layout, self.system.params.fd_order)
                      if "gw" in scene else None)
 
@@ -115,7 +115,6 @@ class VacuumRun:
         if run.psi4 is not None:
             run.psi4.restore(diag, t)
             run.psi4.adm_mass = rows[0].get("adm_mass", 0.0) if rows else 0.0
-        run._next_row = rows[-1]["time"] + scene["output"]["diagnostics_every"] if rows else t
         return run
 
     # --- measuring ----------------------------------------------------------------------
@@ -162,10 +161,9 @@ class VacuumRun:
     # --- stepping -----------------------------------------------------------------------
     def step(self, t_stop):
         dt = min(self.system.dt, t_stop - self.t)
-        due = self.t >= self._next_row - 1e-12 * max(1.0, self.t)
-        if due and not (self.rows and self.rows[-1]["time"] == self.t):
+        if self.schedule.due(self.t, self.rows):
             self.rows.append(self.diagnostics_row(dt))
-            self._next_row = self.t + self.scene["output"]["diagnostics_every"]
+            self.schedule.made(self.t)
         new = self.system.advance(self.u, dt, t=self.t)
         if not np.all(np.isfinite(new)):
             bad = np.argwhere(~np.isfinite(new))[0]

@@ -89,7 +89,8 @@ def test_diagnostics_every_thins_the_rows_not_the_evolution(star, tmp_path):
 def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     def run(*args):
         return CliRunner().invoke(evolve.main, [SCENE, *SMALL, "output.checkpoint_every=0.5",
-                                                "gw.radii=[9.0]", *args])
+                                                "output.diagnostics_every=0.3", "gw.radii=[9.0]",
+                                                *args])
 
     assert run("scene.t_end=1.0", "--initial", str(star), "--out", str(tmp_path / "a")).exit_code == 0
     assert run("scene.t_end=0.5", "--initial", str(star), "--out", str(tmp_path / "b")).exit_code == 0
@@ -103,6 +104,9 @@ def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     pa, pb = (read_timeseries(tmp_path / d / "diagnostics.nc", "psi4") for d in "ab")
     assert pa.sizes["time"] == len(read_timeseries(tmp_path / "a" / "diagnostics.nc")["time"])
     assert np.array_equal(pa["psi4_re"].values, pb["psi4_re"].values)
+    # the restarted run keeps the continuous run's row times (output.diagnostics_every)
+    ta, tb = (read_timeseries(tmp_path / d / "diagnostics.nc")["time"].values for d in "ab")
+    assert np.array_equal(ta, tb) and len(ta) >= 2
     r = run("gw.radii=[5.0]", "--initial", str(star), "--out", str(tmp_path / "c"))
     assert r.exit_code == 2 and "outside the star" in r.output
     r = run("grid.outer_boundary=10.0", "--initial", str(star), "--out", str(tmp_path / "c"))
