@@ -110,3 +110,64 @@ def test_pressure_forces_match_readable_twin():
         de_ref[a] = -np.sum(nu * (pa * np.sum(v * ga, axis=1) + pb * (gb @ v[a])))
     np.testing.assert_allclose(dS, dS_ref, rtol=1e-10, atol=1e-12 * np.abs(dS_ref).max())
     np.testing.assert_allclose(de, de_ref, rtol=1e-10, atol=1e-12 * np.abs(de_ref).max())
+
+
+def _max_speed_twin(vpar, v2, cs):
+    """Rosswog 2010 eq. 30: the larger |lambda_pm| of the relativistic Euler equations."""
+    c2 = cs * cs
+    root = cs * np.sqrt(np.maximum((1 - v2) * (1 - v2 * c2 - vpar**2 * (1 - c2)), 0.0))
+    lp = (vpar * (1 - c2) + root) / (1 - v2 * c2)
+    lm = (vpar * (1 - c2) - root) / (1 - v2 * c2)
+    return np.maximum(np.abs(lp), np.abs(lm))
+
+
+@pytest.mark.parametrize("conduct_at_rest", [True, False])
+def test_dissipative_forces_match_readable_twin(conduct_at_rest):
+    """Pressure and dissipation terms (kernel gradients, no reconstruction) of the pair-once
+    force pass against the per-particle sums of the module doc written out in numpy."""
+    rng = np.random.default_rng(9)
+    m = 300
+    pos = rng.uniform(0, 1, size=(m, 3))
+    h, _, _ = smoothing_lengths_and_neighbours(pos, 40)
+    off, idx = neighbour_lists(pos, h, mode="symmetric")
+    nu = rng.uniform(0.5, 1.5, m) / m
+    N = density_sum(pos, nu, h, off, idx, 0)
+    n, u = N * rng.uniform(0.7, 1.0, m), rng.uniform(0.1, 1.0, m)
+    P = EOS.pressure(n, u)
+    cs = np.sqrt(EOS.sound_speed_sq(n, u))
+    v = rng.normal(scale=0.2, size=(m, 3))
+    K = rng.uniform(0.1, 1.0, m)
+    dS, de, vsig = sr_hydro.forces(m, pos, nu, h, N, P, v, u, n, cs, K, np.zeros((m, 3, 3)),
+                                   np.zeros(m, dtype=bool), np.zeros((m, 3, 3)),
+                                   np.zeros((m, 3)), off, idx, 0, EOS.table, False,
+                                   conduct_at_rest)
+    E = 1.0 + u + P / n  # no reconstruction: the particles' own states
+    for a in rng.choice(m, 40, replace=False):
+        b = idx[off[a]:off[a + 1]]
+        d = pos[a] - pos[b]  # r_a - r_b
+        r = np.linalg.norm(d, axis=1)
+        e = d / r[:, None]
+        ga = (dw_dr_array(r, h[a]) / r)[:, None] * d
+        gb = (dw_dr_array(r, h[b]) / r)[:, None] * d
+        gbar = 0.5 * (ga + gb)
+        pa, pb = P[a] / N[a] ** 2, P[b] / N[b] ** 2
+        vpa, vpb = e @ v[a], np.sum(v[b] * e, axis=1)
+        s_a = E[a] * vpa / np.sqrt(1 - vpa**2)  # S* = Gamma* E v_par
+        s_b = E[b] * vpb / np.sqrt(1 - vpb**2)
+        eps_a = s_a * vpa + (1 + u[a]) * np.sqrt(1 - vpa**2)
+        eps_b = s_b * vpb + (1 + u[b]) * np.sqrt(1 - vpb**2)
+        sig = np.maximum(_max_speed_twin(vpa, v[a] @ v[a], cs[a]),
+                         _max_speed_twin(vpb, np.sum(v[b] ** 2, axis=1), cs[b]))
+        kn = 0.5 * (K[a] + K[b]) / (0.5 * (N[a] + N[b]))
+        pi = -kn * sig * (s_a - s_b)
+        if conduct_at_rest:
+            om = -kn * sig * (eps_a - eps_b)
+        else:
+            sig_u = np.abs(np.sum((v[a] - v[b]) * e, axis=1))
+            om = -kn * (sig * (eps_a - eps_b - (u[a] - u[b])) + sig_u * (u[a] - u[b]))
+        dS_ref = -np.sum(nu[b, None] * (pa * ga + pb[:, None] * gb + pi[:, None] * gbar), axis=0)
+        de_ref = -np.sum(nu[b] * (pa * np.sum(v[b] * ga, axis=1) + pb * (gb @ v[a])
+                                  + om * np.sum(e * gbar, axis=1)))
+        np.testing.assert_allclose(dS[a], dS_ref, rtol=1e-10, atol=1e-12 * np.abs(dS).max())
+        assert abs(de[a] - de_ref) <= 1e-10 * abs(de_ref) + 1e-12 * np.abs(de).max()
+        assert vsig[a] == pytest.approx(sig.max(), rel=1e-12)
