@@ -279,8 +279,9 @@ def bssn_sources(T, adm, out=None):
     return out
 
 
-def mesh_sources(T, adm):
-    """bssn_sources on every level of T (levels, 10, ...), in place: T becomes the sources."""
-    for level in range(T.shape[0]):
+def mesh_sources(T, adm, first=0):
+    """bssn_sources on levels first, first + 1, ... of T (levels, 10, ...), in place: T
+    becomes the sources there."""
+    for level in range(first, T.shape[0]):
         bssn_sources(T[level], adm[level], out=T[level])
     return T

@@ -17,6 +17,12 @@ pair) to the particle driver's files, and the diagnostics (a row every
 output.diagnostics_every, every step by default) add the minimum lapse on the mesh,
 the constraint norms when output.diagnostics asks for "constraints" (a Ricci pass over every
 level), and, with a [gw] table, the psi4 modes on spheres outside the star.
+
+With bssn.subcycling the levels that the matter cannot reach within one of their steps step
+on their own, Berger-Oliger fashion, and only the finer ones with the particles (the
+subcycling section below); level 0's step is cut at the next output time, so checkpoints find
+every level at the particles' time, and the rows between take the subcycled levels'
+continuous extensions. Rows then add levels_subcycled, the number of such levels.
 """
 
 import time
@@ -34,8 +40,10 @@ from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.bssn_evolution import BSSNEvolution
 from stages.spacetime.evolving import EvolvingSpacetime
+from stages.spacetime.fd import reach
 from stages.spacetime.refinement import restrict
-from stages.spacetime.rk import ssp_update
+from stages.spacetime.rk import TABLEAUX, ssp_update
+from stages.spacetime.subcycling import BergerOliger
 from stages.spacetime.tov_metric import tov_bssn
 
 # The outer boundary's radiative condition assumes vacuum with 1/r fall-off: keep it at least
@@ -68,6 +76,10 @@ class CoupledRun(Run):
         # floored evaluations since the last row
         self.schedule = RowSchedule(scene["output"]["diagnostics_every"])
         self._floored = 0
+        # subcycling: the levels below `first` step on their own (module doc)
+        self.clock = BergerOliger(self.bssn) if self.bssn.params.subcycling else None
+        self.first = 0
+        self._frozen = None  # their sources, held over each of their steps
 
     @property
     def u(self):
@@ -75,10 +87,10 @@ class CoupledRun(Run):
 
     @classmethod
     def _spacetime_for(cls, scene, star, layout, record, grid):
-        if scene["bssn"]["subcycling"]:
-            raise UserInputError("bssn.subcycling is for vacuum bssn scenes: the particles "
-                                 "share every stage with the metric, so a scene with particles "
-                                 "steps all levels together; set bssn.subcycling = false")
+        if scene["bssn"]["subcycling"] and scene["bssn"]["integrator"] != "ssprk3":
+            raise UserInputError("a subcycled scene with particles needs bssn.integrator = "
+                                 "'ssprk3': the levels that step with the particles take the "
+                                 "particles' SSP-RK3 stages")
         if grid is not None:
             raise UserInputError("--grid gives the frozen metric of a cowling scene; a bssn "
                                  "scene starts from the star's TOV solution")
@@ -95,7 +107,8 @@ class CoupledRun(Run):
     # --- one stage ------------------------------------------------------------------------
     def _matter(self, ev, s, stage):
         """(levels, NSOURCE, ...) BSSN sources from the particles of an evaluation: T_munu
-        mapped into the stage's source buffer, then turned into the sources in place."""
+        mapped into the stage's source buffer, then turned into the sources in place (on the
+        levels that step with the particles; at stage 0 on all)."""
         t0 = time.perf_counter()
         T = particle_tmunu(ev.metric.g, ev.v, ev.n, ev.u, ev.p)
         grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, full_set=True,
@@ -103,7 +116,7 @@ class CoupledRun(Run):
         for k, c in counts.items():
             self.mapping[k] = self.mapping.get(k, 0) + c
         self._counts = counts
-        src = mesh_sources(grid, self.spacetime.adm)
+        src = mesh_sources(grid, self.spacetime.adm, 0 if stage == 0 else self.first)
         ev.timing["lre_mood"] = time.perf_counter() - t0
         return src
 
@@ -115,14 +128,17 @@ class CoupledRun(Run):
             self._sources = [np.zeros(shape) for _ in range(2)]
         return self._sources[min(stage, 1)]
 
-    def _complete(self, ev, s, K, stage):
-        """Steps 2-4 of the module doc for an evaluation whose primitives are known."""
+    def _complete(self, ev, s, K, stage, t_stop=None):
+        """Steps 2-4 of the module doc for an evaluation whose primitives are known; at stage
+        0 of a subcycled run, first the steps of the levels below `first` that are due."""
         self._checked_primitives(ev, stage)
         src = self._matter(ev, s, stage)
+        if stage == 0 and self.clock is not None:
+            self._subcycle(s, ev, src, t_stop)
         t0 = time.perf_counter()
-        k = self.bssn.rhs(self.u, self._buffer(0), src)
+        k = self.bssn.rhs(self.u, self._buffer(0), src, self.first)
         t1 = time.perf_counter()
-        self.spacetime.update(self.u, k)
+        self.spacetime.update(self.u, k, self.first)
         ev.metric.dtg = self.spacetime.rate_at(s.x)
         ev.timing["bssn"] = t1 - t0
         ev.timing["metric"] = ev.timing.get("metric", 0.0) + time.perf_counter() - t1
@@ -134,7 +150,7 @@ class CoupledRun(Run):
             self._checked(ev, stage)
 
     def _stage(self, s, u, K, stage):
-        self.spacetime.update(u)
+        self.spacetime.update(u, first=self.first)
         ev = self.system.primitives(s)
         return self._complete(ev, s, K, stage)[:2]
 
@@ -145,18 +161,98 @@ class CoupledRun(Run):
             self._buffers = [np.zeros_like(self.u) for _ in range(3)]
         return self._buffers[i]
 
-    def _grid_combine(self, a, b, wa, wb, dt, k, out):
-        """wa a + wb (b + dt k) into out, then the substep's algebraic constraints and ghosts."""
-        ssp_update(a.reshape(-1), b.reshape(-1), k.reshape(-1), wa, wb, dt, out.reshape(-1))
-        self.bssn.finish_substep(out)
+    def _grid_combine(self, a, b, wa, wb, dt, k, out, t, stage):
+        """wa a + wb (b + dt k) into out on the levels that step with the particles, then the
+        stage's algebraic constraints and ghosts (the outer shell of level `first` from the
+        level below it, within that level's own step)."""
+        f = self.first
+        ssp_update(a[f:].reshape(-1), b[f:].reshape(-1), k[f:].reshape(-1), wa, wb, dt,
+                   out[f:].reshape(-1))
+        self.bssn.finish_substep(out, f, self._shell(t, dt, stage))
         return out
+
+    # --- subcycling -----------------------------------------------------------------------
+    # The levels below `first` step Berger-Oliger fashion (stages.spacetime.subcycling), each
+    # at its own courant dx_l, with the sources of the particles at the start of its step held
+    # over the step; levels first .. finest step with the particles, at their dt, the outer
+    # shell of level `first` interpolated in space and time from the level below it. Frozen
+    # sources change a level's step only where the matter is, and within one step of SSP-RK3
+    # that change spreads 2 r points (r the stencil's reach, fd.reach), then 2 more into the
+    # prolongation of the finer level's shell; a level subcycles only while the particles'
+    # supports, widened by what light crosses in its step, stay BAND points of it inside the
+    # next finer level, where restriction overwrites whatever it computed. So the subcycled
+    # levels are those of the vacuum outside the matter's domain of dependence, exactly
+    # (to the scheme's order), and the particles sit in the levels that step with them.
+    def _band(self):
+        return (TABLEAUX["ssprk3"].stages - 1) * reach(self.bssn.params.fd_order) + 2
+
+    def _clear(self, level, extent, dt):
+        """Whether the matter (box half-width `extent` of the particles' supports) stays clear
+        of level `level`'s part outside the next finer level for a step of dt."""
+        lay = self.layout
+        return extent + dt <= lay.half_width(level + 1) - self._band() * lay.dx(level)
+
+    def _partition(self, s, ev, t):
+        """`first`: the coarsest level that must step with the particles. Only levels that
+        have reached t may change side: a subcycled level inside its step stays subcycled."""
+        extent = float(np.max(np.max(np.abs(s.x), axis=1) + 2.0 * ev.h))
+        courant = self.bssn.params.courant
+        level = 0
+        while level < self.layout.levels - 1:
+            if level < self.first and not self.clock.synced(level, t):
+                level += 1
+                continue
+            if not self._clear(level, extent, courant * self.layout.dx(level)):
+                break
+            level += 1
+        self.first = level
+
+    def _subcycle(self, s, ev, src, t_stop):
+        """At stage 0 of a step from s.t: repartition, then every due subcycled level takes
+        its step with its sources of now, and the shell of level `first` is that of now."""
+        t = s.t
+        self._partition(s, ev, t)
+        f = self.first
+        if f == 0:
+            return
+        if self._frozen is None:
+            self._frozen = np.zeros((self.layout.levels - 1, *src.shape[1:]))
+        for level in range(f):
+            if self.clock.synced(level, t):
+                np.copyto(self._frozen[level], src[level])
+        dt0 = self.bssn.params.courant * self.layout.dx(0)
+        if t_stop is not None:
+            dt0 = min(dt0, t_stop - t)
+        self.clock.step_due(self.u, t, f, self._frozen, dt0)
+        self.bssn.fill_level_ghosts(self.u[f], f, self._shell(t, 0.0, 0))
+
+    def _shell(self, t, dt, stage):
+        """The outer shell's source for level `first` at a stage of a step from t by dt."""
+        if self.first == 0:
+            return None
+        return self.clock.shell(self.first, t, dt, stage)
+
+    def _step_limit(self, t):
+        """The end of the step of the level below `first`, where the particles' steps land."""
+        if self.first == 0:
+            return np.inf
+        return self.clock.clock[self.first - 1]
+
+    def synchronised(self, u, t):
+        """The mesh u at the particles' time t: u itself, or, while subcycled levels are
+        inside a step, a new array with their continuous extensions at t restricted from the
+        finer levels (BergerOliger.at)."""
+        if self.first == 0:
+            return u
+        return self.clock.at(u, t, self.first)
 
     def step(self, t_stop):
         u = self.u
         try:
             return self._step(t_stop, u)
         except SimulationError:
-            self.spacetime.update(u)  # the checkpoint takes the step's initial metric
+            # the checkpoint takes the step's initial metric, every level at its time
+            self.spacetime.update(self.synchronised(u, self.state.t))
             raise
 
     def _step(self, t_stop, u):
@@ -164,36 +260,49 @@ class CoupledRun(Run):
         ev0 = self.system.primitives(s)
         self._checked_primitives(ev0, 0)
         K, s_now = self.system.steer(s, ev0, s.dt_prev)
-        ev0, k0, self._sources0 = self._complete(ev0, s, K, 0)
+        ev0, k0, self._sources0 = self._complete(ev0, s, K, 0, t_stop)
         counts0 = self._counts  # LRE-MOOD's orders and fallbacks at the step's first stage
-        dt = min(self.hydro_dt(s, ev0), self.bssn.dt, t_stop - s.t)
+        f = self.first
+        dt = min(self.hydro_dt(s, ev0), t_stop - s.t,
+                 self.bssn.params.courant * self.layout.dx(self.layout.levels - 1))
+        end = self._step_limit(s.t)
+        lands = end - s.t <= dt * (1.0 + 1e-9)  # on the end of the subcycled levels' step
+        if lands:
+            dt = end - s.t
         y1 = self._combine(s, s, 0.0, 1.0, dt, ev0)
-        u1 = self._grid_combine(u, u, 0.0, 1.0, dt, k0, self._buffer(1))
+        u1 = self._grid_combine(u, u, 0.0, 1.0, dt, k0, self._buffer(1), s.t, 1)
         ev1, k1 = self._stage(y1, u1, K, 1)
         y2 = self._combine(s, y1, 0.75, 0.25, dt, ev1)
-        u2 = self._grid_combine(u, u1, 0.75, 0.25, dt, k1, self._buffer(2))
+        u2 = self._grid_combine(u, u1, 0.75, 0.25, dt, k1, self._buffer(2), s.t, 2)
         ev2, k2 = self._stage(y2, u2, K, 2)
         new = self._combine(s, y2, 1.0 / 3.0, 2.0 / 3.0, dt, ev2)
         u_new = np.empty_like(u)
-        ssp_update(u.reshape(-1), u2.reshape(-1), k2.reshape(-1), 1.0 / 3.0, 2.0 / 3.0, dt,
-                   u_new.reshape(-1))
-        for level in range(self.layout.levels - 1, 0, -1):
+        u_new[:f] = u[:f]
+        ssp_update(u[f:].reshape(-1), u2[f:].reshape(-1), k2[f:].reshape(-1), 1.0 / 3.0,
+                   2.0 / 3.0, dt, u_new[f:].reshape(-1))
+        for level in range(self.layout.levels - 1, f, -1):
             restrict(u_new, self.layout, level)
-        self.bssn.finish_substep(u_new)
+        self.bssn.finish_substep(u_new, f, self._shell(s.t, dt, 3))
+        t_new = end if lands else s.t + dt
+        if f:
+            self.clock.close(u_new, t_new, f)
         if not np.all(np.isfinite(u_new)):
             raise SimulationError(f"the metric became non-finite at t = {s.t + dt:.6g} "
                                   f"(step {s.step + 1})")
-        new.t, new.step, new.s_prev, new.dt_prev, new.K = s.t + dt, s.step + 1, s_now, dt, K
+        new.t, new.step, new.s_prev, new.dt_prev, new.K = t_new, s.step + 1, s_now, dt, K
         self._floored += ev0.floored + ev1.floored + ev2.floored
         if self.schedule.due(s.t, self.rows):
             row = self._diagnostics(s, ev0, dt, self._floored, ev1)
+            mesh = self.synchronised(u, s.t)
             if "constraints" in self.diagnostics:  # a Ricci pass over every level: on request
-                row |= bd.constraint_norms(u, self.layout, self.bssn.params, self.weights,
+                row |= bd.constraint_norms(mesh, self.layout, self.bssn.params, self.weights,
                                            self._sources0)
-            row["min_lapse_mesh"] = bd.min_lapse(u, self.layout)
+            row["min_lapse_mesh"] = bd.min_lapse(mesh, self.layout)
             row |= {f"lre_{k}": v for k, v in counts0.items()}
+            if self.clock is not None:
+                row["levels_subcycled"] = f
             if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
-                self.psi4.record(s.t, u)
+                self.psi4.record(s.t, mesh)
             self.rows.append(row)
             self._floored = 0
             self.schedule.made(s.t)

@@ -136,8 +136,10 @@ SCHEMA = {
         "constraint_mask_radius": Key("length", 0.0, "constraint norms leave out r < this "
                                       "(a black hole's interior)", check=_ge(0)),
         "subcycling": Key("bool", False, "Berger-Oliger time steps: each level at its own dt = "
-                          "courant dx_l, a step being the coarsest level's (vacuum scenes; "
-                          "false: every level at the finest level's dt)"),
+                          "courant dx_l (vacuum: a step is the coarsest level's; with "
+                          "particles: the levels that the matter cannot reach within a step "
+                          "subcycle, the others step with the particles; needs ssprk3); false: "
+                          "every level at the finest level's dt"),
     }, needed_when=("scene.spacetime", ("bssn",))),
     "vacuum": Table("vacuum initial data of a metric-only bssn scene (no particles)", {
         "data": Key("str", REQUIRED, "noise: Minkowski plus noise; linear_wave, gauge_wave: "

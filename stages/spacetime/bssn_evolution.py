@@ -126,14 +126,19 @@ class BSSNEvolution:
             prolong_ghosts(coarse, level_data, lay, level)
         fill_mirror_ghosts(level_data, lay, PARITY)
 
-    def fill_ghosts(self, u):
-        for level in range(self.layout.levels):
-            self.fill_level_ghosts(u[level], level, u[level - 1] if level else None)
+    def fill_ghosts(self, u, first=0, shell=None):
+        """The ghosts of levels first, first + 1, ..., coarse to fine, each finer shell from
+        the level below; the outer shell of level `first` > 0 from `shell` (its parent at this
+        time, as BergerOliger.shell gives it; None leaves that shell alone)."""
+        for level in range(first, self.layout.levels):
+            coarse = (shell if level == first else u[level - 1]) if level else None
+            self.fill_level_ghosts(u[level], level, coarse)
 
-    def finish_substep(self, u):
-        for level in range(self.layout.levels):
+    def finish_substep(self, u, first=0, shell=None):
+        """Algebraic constraints and ghosts of levels first, first + 1, ... (fill_ghosts)."""
+        for level in range(first, self.layout.levels):
             bv.enforce_constraints(u[level])
-        self.fill_ghosts(u)
+        self.fill_ghosts(u, first, shell)
 
     def _interior_rate(self, y, level, out, sources):
         """d_t of one level on its interior points, and on level 0's outer ghosts by the
@@ -154,15 +159,16 @@ class BSSNEvolution:
         self.fill_level_ghosts(out, level)
         return out
 
-    def rhs(self, u, out, sources=None):
-        """d_t u on every level into out, ghosts included: level 0's outer ghosts by the
-        radiative condition, the others filled as the state's are (mirror images, prolongation
-        of the coarser level's rate), so that the rate is a grid function like u and can be
-        interpolated to the particles near a symmetry plane or a level's edge."""
-        for level in range(self.layout.levels):
+    def rhs(self, u, out, sources=None, first=0):
+        """d_t u on levels first, first + 1, ... into out, ghosts included: level 0's outer
+        ghosts by the radiative condition, the others filled as the state's are (mirror images,
+        prolongation of the coarser level's rate; level `first` > 0 keeps its outer shell), so
+        that the rate is a grid function like u and can be interpolated to the particles near a
+        symmetry plane or a level's edge. The levels below `first` are left as they are."""
+        for level in range(first, self.layout.levels):
             self._interior_rate(u[level], level, out[level],
                                 None if sources is None else sources[level])
-        self.fill_ghosts(out)
+        self.fill_ghosts(out, first)
         return out
 
     def _buffers(self, u):

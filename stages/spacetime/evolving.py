@@ -75,19 +75,21 @@ class EvolvingSpacetime:
         self.adm = self._rate = None  # buffers, made by the first update
         self.update(u)
 
-    def update(self, u, k=None):
-        """Take the BSSN state u (and its right-hand side k, for the time derivatives)."""
+    def update(self, u, k=None, first=0):
+        """Take the BSSN state u (and its right-hand side k, for the time derivatives); the
+        fields of levels first, first + 1, ... are made anew (the particles and the sources
+        need no others while the levels below step on their own, subcycled)."""
         self.u = u
         shape = (u.shape[0], len(ADM_FIELDS), *u.shape[2:])
         if self.adm is None or self.adm.shape != shape:
-            self.adm, self._rate = np.empty(shape), np.empty(shape)
+            self.adm, self._rate = np.zeros(shape), np.zeros(shape)
         # buffers reused from update to update: nothing keeps the fields of an older state
-        uc = np.ascontiguousarray(u)
+        uc = np.ascontiguousarray(u)[first:]
         if k is None:
-            _adm_fields(uc, _NO_RATE, self.adm, _NO_RATE)
+            _adm_fields(uc, _NO_RATE, self.adm[first:], _NO_RATE)
             self.rate = None
         else:
-            _adm_fields(uc, np.ascontiguousarray(k), self.adm, self._rate)
+            _adm_fields(uc, np.ascontiguousarray(k)[first:], self.adm[first:], self._rate[first:])
             self.rate = self._rate
 
     @property

@@ -1,12 +1,16 @@
 """Berger-Oliger time stepping of the nested mesh: each level at its own dt_l = courant dx_l.
 
-A step of the coarsest level by dt is, recursively from level 0 (Berger & Oliger 1984, sec. 4;
-Berger & Colella 1989, sec. 3; refinement ratio 2 in space and time):
-
-  step(l, t, dt_l): one RK step of level l alone from t to t + dt_l, keeping its start state
-                    and its stage slopes k_i; then level l + 1 twice by dt_l / 2, from t and
-                    from t + dt_l / 2; then level l + 1's interior restricted onto level l and
-                    level l's constraints and ghosts completed at t + dt_l.
+A step of the coarsest level by dt, with the finer levels catching up (Berger & Oliger 1984,
+sec. 4; Berger & Colella 1989, sec. 3; refinement ratio 2 in space and time), taken as a clock
+rather than a recursion: at each time `now`, every level whose state has reached `now` takes
+its next step, coarse to fine, at dt_l = min(dt_{l-1} / 2, what is left of level l - 1's step),
+keeping its start state and stage slopes k_i; the finest of them then sets the next `now`;
+a level whose step ends there gets the next finer level's interior restricted onto it and its
+constraints and ghosts completed. That is the recursive order (coarse step, two fine steps,
+restriction), and it lets a coupled run (stages.evolve.coupled_driver) hand the finest levels
+to a group that steps with the particles at its own, variable dt inside the last subcycled
+level's step: the fine steps may start anywhere within their parent's step and take any part
+of it (theta0, rho below).
 
 Level 0's outer ghosts obey the radiative condition as without subcycling; mirror ghosts are
 images as always. The outer ghost shell of a finer level is the cubic prolongation in space
@@ -46,7 +50,8 @@ from stages.spacetime.refinement import restrict
 from stages.spacetime.rk import TABLEAUX, integrate
 
 RATIO = 2  # refinement in time, as in space
-STARTS = (0.0, 0.5)  # where the fine steps start within the parent's step (units of dt_c)
+STARTS = (0.0, 0.5)  # where the two fine steps of a level start within its parent's (of dt_c)
+_DYADIC = 2.0**30  # theta0 and rho within 1e-12 of a multiple of 2^-30 are taken as that
 
 
 @numba.njit(cache=True, parallel=True)
@@ -80,6 +85,12 @@ def ghost_weights(tableau, theta0, rho=1.0 / RATIO):
     return np.vstack([rows, _dense_derivatives(tableau, theta0 + rho)[0]])
 
 
+def _snapped(x):
+    """x, or the multiple of 2^-30 within 1e-12 of it (the halves of halves stay exact)."""
+    d = round(x * _DYADIC) / _DYADIC
+    return d if abs(x - d) < 1e-12 else x
+
+
 def _level_sources(sources, level, t):
     if sources is None:
         return None
@@ -87,7 +98,10 @@ def _level_sources(sources, level, t):
 
 
 class BergerOliger:
-    """Subcycled steps of a BSSNEvolution (its level_rate, fill_level_ghosts, fill_ghosts)."""
+    """Subcycled steps of a BSSNEvolution (its level_rate, fill_level_ghosts, fill_ghosts).
+
+    Per level: the time its state has reached (`clock`), and the step it is in (start time,
+    dt, start state, stage slopes), kept while the finer levels catch up."""
 
     def __init__(self, system):
         self.system = system
@@ -95,52 +109,117 @@ class BergerOliger:
         self.method = system.params.integrator
         self.tableau = TABLEAUX[self.method]
         shape = (bv.NVAR, *lay.shape)
-        # per level, kept while the finer levels catch up: start state, stage slopes, dt
         self.start = np.zeros((lay.levels, *shape))
         self.slopes = np.zeros((lay.levels, self.tableau.stages, *shape))
-        self.dt = np.zeros(lay.levels)
+        self.t0, self.dt, self.clock = (np.zeros(lay.levels) for _ in range(3))
         self.stage, self.acc, self.parent = (np.zeros(shape) for _ in range(3))
-        self.weights = {t0: ghost_weights(self.tableau, t0) for t0 in STARTS}
+        self._weights = {}
 
     def advance(self, u, dt, t=0.0, sources=None):
         """u (levels, NVAR, ...) from t to t + dt on level 0, every finer level caught up
         (a new array; u is untouched)."""
         u = u.copy()
-        self._step(u, 0, t, dt, STARTS[0], sources)
+        levels = len(u)
+        self.clock[:] = t
+        now = t
+        while True:
+            self.step_due(u, now, levels, sources, dt)
+            finest = levels - 1
+            now = self.clock[finest]
+            self._finish(u[finest], finest, self.t0[finest], self.dt[finest], self.tableau.stages)
+            self.close(u, now, finest)
+            if self.synced(0, now):
+                break
         self.system.fill_ghosts(u)  # the finer shells from their restricted parents
         return u
 
-    def _step(self, u, level, t, dt, theta0, sources):
-        """Level `level` from t to t + dt (theta0: where t lies in the parent's step), then the
-        finer levels catch up and are restricted onto it."""
+    def synced(self, level, now):
+        """Whether level `level` has reached `now` (its step, if any, is over)."""
+        return self.clock[level] <= now + 1e-12 * max(1.0, abs(now))
+
+    def step_due(self, u, now, upto, sources=None, dt0=None):
+        """Every level below `upto` that has reached `now` takes its next step, coarse to
+        fine; level 0's is dt0."""
+        for level in range(upto):
+            if not self.synced(level, now):
+                continue
+            if level == 0:
+                dt, end = dt0, now + dt0
+            else:
+                end = self.clock[level - 1]
+                dt = min(self.dt[level - 1] / RATIO, end - now)
+                if end - now > dt * (1.0 + 1e-9):
+                    end = now + dt
+                else:
+                    dt = end - now
+            self.step_level(u, level, now, dt, sources)
+            self.clock[level] = end
+
+    def step_level(self, u, level, t, dt, sources=None):
+        """One RK step of level `level` alone from t to t + dt, its finer levels untouched;
+        the end state is completed by `close` once the finer levels have caught up."""
         c = self.tableau.c
         start = self.start[level]
+        self._fill(u[level], level, t, dt, 0)
         np.copyto(start, u[level])
-        self.dt[level] = dt
+        self.t0[level], self.dt[level] = t, dt
         u[level] = integrate(
             self.method, start, dt,
             lambda y, s, out: self.system.level_rate(
                 y, level, out, _level_sources(sources, level, t + c[s] * dt)),
-            lambda y, s: self._finish(y, level, theta0, s),
+            lambda y, s: self._finish(y, level, t, dt, s),
             self.slopes[level], self.stage, self.acc)
-        if level + 1 < len(u):
-            for t0 in STARTS:
-                self._fill(u[level + 1], level + 1, t0, 0)
-                self._step(u, level + 1, t + t0 * dt, dt / RATIO, t0, sources)
+
+    def close(self, u, now, finest):
+        """Level `finest` has reached `now`: each coarser level whose step ends there, finest
+        first, gets its finer level's interior restricted onto it and is completed."""
+        for level in range(finest - 1, -1, -1):
+            if not (self.synced(level, now) and self.clock[level] >= now - 1e-12 * max(1.0, now)):
+                break
             restrict(u, self.system.layout, level + 1)
-        self._finish(u[level], level, theta0, self.tableau.stages)
+            self._finish(u[level], level, self.t0[level], self.dt[level], self.tableau.stages)
 
-    def _finish(self, y, level, theta0, row):
-        """A level's state y at fine stage `row` (S: the step's end): constraints, ghosts."""
+    def shell(self, level, t, dt, row):
+        """The parent of `level` as its ghosts need it (NVAR, ...): for a step of `level` from
+        t by dt, at stage `row` (S: the step's end), from the parent's step (module doc)."""
+        p = level - 1
+        theta0 = _snapped((t - self.t0[p]) / self.dt[p])
+        rho = _snapped(dt / self.dt[p])
+        key = (theta0, rho)
+        if key not in self._weights:
+            if len(self._weights) > 64:
+                self._weights.clear()
+            self._weights[key] = ghost_weights(self.tableau, theta0, rho)
+        w = self.dt[p] * self._weights[key][row]
+        _combine(self.start[p].reshape(-1), self.slopes[p].reshape(self.tableau.stages, -1), w,
+                 self.parent.reshape(-1))
+        return self.parent
+
+    def at(self, u, now, upto):
+        """The mesh at `now` (a new array): each level below `upto` that is inside a step
+        takes its continuous extension at `now` (module doc), then the finer interiors are
+        restricted onto it and the ghosts filled, as at the end of a step."""
+        out = u.copy()
+        for level in range(upto - 1, -1, -1):
+            if not self.synced(level, now):
+                b = _dense_derivatives(self.tableau, (now - self.t0[level]) / self.dt[level])[0]
+                _combine(self.start[level].reshape(-1),
+                         self.slopes[level].reshape(self.tableau.stages, -1),
+                         self.dt[level] * b, out[level].reshape(-1))
+                bv.enforce_constraints(out[level])
+            if level + 1 < len(out):
+                restrict(out, self.system.layout, level + 1)
+        self.system.fill_ghosts(out)
+        return out
+
+    def _finish(self, y, level, t, dt, row):
+        """A level's state y at stage `row` of its step from t by dt (S: the step's end):
+        constraints, ghosts."""
         bv.enforce_constraints(y)
-        self._fill(y, level, theta0, row)
+        self._fill(y, level, t, dt, row)
 
-    def _fill(self, y, level, theta0, row):
+    def _fill(self, y, level, t, dt, row):
         if level == 0:
             self.system.fill_level_ghosts(y, 0)
-            return
-        w = self.dt[level - 1] * self.weights[theta0][row]
-        _combine(self.start[level - 1].reshape(-1),
-                 self.slopes[level - 1].reshape(self.tableau.stages, -1), w,
-                 self.parent.reshape(-1))
-        self.system.fill_level_ghosts(y, level, self.parent)
+        else:
+            self.system.fill_level_ghosts(y, level, self.shell(level, t, dt, row))
