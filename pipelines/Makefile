@@ -238,12 +238,15 @@ bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn bench-coupled benc
 
 # The binary's step (issue 17): 20 coupled steps of two particle stars 45 km apart on 6 bitant
 # levels of 64^3 (about 10 min). BASELINE=<commit> re-measures that commit in the same run as
-# the first row; BNS_LABEL names this tree's row.
+# the first row; BNS_LABEL names this tree's row; BNS_SUBCYCLING=1 adds this tree's row with
+# bssn.subcycling = true, measured in the same run (blocks of a whole step of the coarsest
+# level, 32 particle steps, alternating with the unsubcycled row's); BNS_REPEATS blocks per row.
 BNS_STEPS ?= 20
+BNS_REPEATS ?= 1
 BNS_LABEL ?= current
 bench-bns:
-	python bench/bench_bns.py --out results/bench_bns.json --steps $(BNS_STEPS) --label "$(BNS_LABEL)" \
-	  $(if $(BASELINE),--baseline $(BASELINE))
+	python bench/bench_bns.py --out results/bench_bns.json --steps $(BNS_STEPS) --repeats $(BNS_REPEATS) --label "$(BNS_LABEL)" \
+	  $(if $(BASELINE),--baseline $(BASELINE)) $(if $(BNS_SUBCYCLING),--subcycling)
 	python bench/update_readme.py ../README.md results
 
 bench-coupled:

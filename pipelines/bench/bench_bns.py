@@ -131,79 +131,127 @@ class _Clock:
         return timed
 
 
-def measure(particle_file, d, steps, points, levels, half_width, neighbours):
-    """One row: seconds per coupled step and its parts (means over `steps`)."""
+class _Timed:
+    """A coupled run of the bench's binary with its callables wrapped to time the parts."""
+
+    def __init__(self, particle_file, d, points, levels, half_width, neighbours, subcycling):
+        from stages.evolve import coupled_driver
+        from stages.io.scene import load_scene
+
+        self.outer = half_width * 2.0 ** (levels - 1)
+        scene = load_scene(SCENE, [f"eos.K={K_POLY!r}", f"hydro.neighbours={neighbours}",
+                                   f"grid.levels={levels}", f"grid.points_per_level={points}",
+                                   f"grid.outer_boundary={self.outer!r}", "grid.symmetry='bitant'",
+                                   "output.diagnostics=['energy', 'baryon_number', 'con2prim', 'constraints']",
+                                   f"output.diagnostics_every={DIAGNOSTICS_EVERY!r}",
+                                   *(["bssn.subcycling=true"] if subcycling else [])])
+        with tempfile.TemporaryDirectory() as tmp:
+            run = _superposed_run(d).from_initial(scene, particle_file, Path(tmp) / "run")
+        self.run = run
+        clock = self.clock = _Clock()
+        bssn = run.bssn
+        bssn.finish_substep = clock.wrap("ghosts", bssn.finish_substep)
+        bssn.fill_ghosts = clock.wrap("ghosts", bssn.fill_ghosts)
+        coupled_driver.restrict = clock.wrap("ghosts", coupled_driver.restrict)
+        run._diagnostics = clock.wrap("output", run._diagnostics)
+        norms = coupled_driver.bd.constraint_norms
+        coupled_driver.bd.constraint_norms = clock.wrap("output", norms)
+        if hasattr(bssn, "level_rate"):  # trees with subcycling: per-level rates and ghosts
+            from stages.spacetime import subcycling as sc
+
+            bssn._interior_rate = clock.wrap("bssn_rhs", bssn._interior_rate)
+            bssn.fill_level_ghosts = clock.wrap("ghosts", bssn.fill_level_ghosts)
+            sc.restrict = clock.wrap("ghosts", sc.restrict)
+            if hasattr(sc, "_combine_box"):  # the time interpolation of the shells
+                sc._combine_box = clock.wrap("ghosts", sc._combine_box)
+            if hasattr(run, "synchronised"):
+                run.synchronised = clock.wrap("output", run.synchronised)
+        else:
+            rhs = bssn.rhs
+
+            def rhs_timed(*a, **k):  # the RHS call without the ghost fill it ends with
+                g0 = clock.t.get("ghosts", 0.0)
+                t0 = time.perf_counter()
+                out = rhs(*a, **k)
+                clock.t["bssn_rhs"] = clock.t.get("bssn_rhs", 0.0) + (
+                    time.perf_counter() - t0 - (clock.t.get("ghosts", 0.0) - g0))
+                return out
+
+            bssn.rhs = rhs_timed
+        complete = run._complete
+        self.evs = []
+
+        def spy(*a, **k):
+            out = complete(*a, **k)
+            self.evs.append(out[0])
+            return out
+
+        run._complete = spy
+        run.step(1e9)  # compile
+        self.first = getattr(run, "first", 0)
+        # subcycled: the particles' steps in one step of level 0
+        self.cycle = round(run.bssn.params.courant * run.layout.dx(0) / run.state.dt_prev
+                           ) if self.first else 1
+
+    def block(self, steps, per):
+        """`steps` timed steps, their figures appended to per[part]."""
+        run, clock = self.run, self.clock
+        for _ in range(steps):
+            self.evs.clear()
+            clock.t = {}
+            t0 = time.perf_counter()
+            run.step(1e9)
+            per["step"].append(time.perf_counter() - t0)
+            for k in PARTS[:6]:
+                per[k].append(sum(ev.timing.get(k, 0.0) for ev in self.evs))
+            per["lre_mood"].append(sum(ev.timing.get("lre_mood", 0.0) for ev in self.evs))
+            for k in ("bssn_rhs", "ghosts", "output"):
+                per[k].append(clock.t.get(k, 0.0))
+
+
+def measure(particle_file, d, steps, points, levels, half_width, neighbours, subcycling=(False,),
+            repeats=1):
+    """Rows, one per entry of `subcycling`: seconds per coupled step and its parts. Each row is
+    the median over `repeats` blocks of the mean over a block of `steps` steps; with several
+    configurations their blocks alternate, so that a drifting machine loads them alike, and
+    every block takes a whole number of the coarsest level's steps of the subcycled one."""
     import numba
 
-    from stages.evolve import coupled_driver
-    from stages.io.scene import load_scene
+    import stages
     from stages.physics import units
 
-    outer = half_width * 2.0 ** (levels - 1)
-    scene = load_scene(SCENE, [f"eos.K={K_POLY!r}", f"hydro.neighbours={neighbours}",
-                               f"grid.levels={levels}", f"grid.points_per_level={points}",
-                               f"grid.outer_boundary={outer!r}", "grid.symmetry='bitant'",
-                               "output.diagnostics=['energy', 'baryon_number', 'con2prim', 'constraints']",
-                               f"output.diagnostics_every={DIAGNOSTICS_EVERY!r}"])
-    with tempfile.TemporaryDirectory() as tmp:
-        run = _superposed_run(d).from_initial(scene, particle_file, Path(tmp) / "run")
-    clock = _Clock()
-    bssn = run.bssn
-    bssn.finish_substep = clock.wrap("ghosts", bssn.finish_substep)
-    bssn.fill_ghosts = clock.wrap("ghosts", bssn.fill_ghosts)
-    coupled_driver.restrict = clock.wrap("ghosts", coupled_driver.restrict)
-    run._diagnostics = clock.wrap("output", run._diagnostics)
-    norms = coupled_driver.bd.constraint_norms
-    coupled_driver.bd.constraint_norms = clock.wrap("output", norms)
-    rhs = bssn.rhs
-
-    def rhs_timed(*a, **k):  # the RHS call without the ghost fill it ends with
-        g0 = clock.t.get("ghosts", 0.0)
-        t0 = time.perf_counter()
-        out = rhs(*a, **k)
-        clock.t["bssn_rhs"] = clock.t.get("bssn_rhs", 0.0) + (
-            time.perf_counter() - t0 - (clock.t.get("ghosts", 0.0) - g0))
-        return out
-
-    bssn.rhs = rhs_timed
-    complete = run._complete
-    evs = []
-
-    def spy(ev, s, K, stage):
-        out = complete(ev, s, K, stage)
-        evs.append(out[0])
-        return out
-
-    run._complete = spy
-    run.step(1e9)  # compile
-    per = {k: [] for k in (*PARTS, "step")}
-    rows0 = len(run.rows)
-    for _ in range(steps):
-        evs.clear()
-        clock.t = {}
-        t0 = time.perf_counter()
-        run.step(1e9)
-        per["step"].append(time.perf_counter() - t0)
-        for k in PARTS[:6]:
-            per[k].append(sum(ev.timing.get(k, 0.0) for ev in evs))
-        per["lre_mood"].append(sum(ev.timing.get("lre_mood", 0.0) for ev in evs))
-        for k in ("bssn_rhs", "ghosts", "output"):
-            per[k].append(clock.t.get(k, 0.0))
-    med = {k: statistics.fmean(v) for k, v in per.items()}
-    parts = {k: med[k] for k in PARTS}
-    parts["other"] = med["step"] - sum(parts.values())
-    dt = run.state.dt_prev
-    steps_10ms = units.ms_to_code(10.0) / dt
-    import stages
-
-    return {"seconds_per_step": med["step"], "tree": str(Path(stages.__file__).parents[1]), "projected_hours_10ms": steps_10ms * med["step"] / 3600,
+    timed = [_Timed(particle_file, d, points, levels, half_width, neighbours, sub)
+             for sub in subcycling]
+    cycle = max(t.cycle for t in timed)
+    steps = -(-steps // cycle) * cycle
+    blocks = [[] for _ in timed]
+    for _ in range(repeats):
+        for t, b in zip(timed, blocks, strict=True):
+            per = {k: [] for k in (*PARTS, "step")}
+            rows0 = len(t.run.rows)
+            t.block(steps, per)
+            b.append(({k: statistics.fmean(v) for k, v in per.items()},
+                      len(t.run.rows) - rows0))
+    out = []
+    for t, b in zip(timed, blocks, strict=True):
+        med = {k: statistics.median(m[k] for m, _ in b) for k in (*PARTS, "step")}
+        parts = {k: med[k] for k in PARTS}
+        parts["other"] = med["step"] - sum(parts.values())
+        dt = t.run.state.dt_prev
+        steps_10ms = units.ms_to_code(10.0) / dt
+        out.append({
+            "seconds_per_step": med["step"], "tree": str(Path(stages.__file__).parents[1]),
+            "projected_hours_10ms": steps_10ms * med["step"] / 3600,
             "parts": parts, "dt": dt, "steps_10ms": steps_10ms,
             # 0 where the tree makes a row every step anyway (commits before the cadence)
-            "diagnostics_every": DIAGNOSTICS_EVERY if len(run.rows) - rows0 < steps else 0.0,
-            "statistic": "mean",
-            "n_particles": len(run.state.x), "threads": numba.config.NUMBA_NUM_THREADS,
-            "mesh": {"levels": levels, "points_per_level": points, "outer_boundary": outer,
-                     "symmetry": "bitant", "finest_half_width": half_width}}
+            "diagnostics_every": DIAGNOSTICS_EVERY if b[0][1] < steps else 0.0,
+            "statistic": "mean" if repeats == 1 else f"median of {repeats} block means",
+            "timed_steps": steps, "blocks": [m["step"] for m, _ in b],
+            "levels_subcycled": t.first,
+            "n_particles": len(t.run.state.x), "threads": numba.config.NUMBA_NUM_THREADS,
+            "mesh": {"levels": levels, "points_per_level": points, "outer_boundary": t.outer,
+                     "symmetry": "bitant", "finest_half_width": half_width}})
+    return out
 
 
 def _commit(tree):
@@ -264,13 +312,18 @@ def main():
     ap.add_argument("--points", type=int, default=64, help="points per direction per level")
     ap.add_argument("--levels", type=int, default=6)
     ap.add_argument("--half-width", type=float, default=26.0, help="finest level's half-width [M]")
+    ap.add_argument("--subcycling", action="store_true",
+                    help="also this tree's row with bssn.subcycling = true, labelled "
+                         "'<label> subcycled', in the same run")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="timed blocks per row (alternating between the rows of this tree)")
     ap.add_argument("--particle-file", type=Path, help=argparse.SUPPRESS)
     ap.add_argument("--half-separation", type=float, help=argparse.SUPPRESS)
     ap.add_argument("--row-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.row_only:
-        row = measure(args.particle_file, args.half_separation, args.steps, args.points,
-                      args.levels, args.half_width, args.neighbours)
+        row, = measure(args.particle_file, args.half_separation, args.steps, args.points,
+                       args.levels, args.half_width, args.neighbours)
         print(json.dumps(row))
         return
     if not args.out:
@@ -292,16 +345,25 @@ def main():
         base = measure_commit(args.baseline, args, pfile, d) | {"label": "baseline", "run": run_id}
         _print(base)
         rows = [base] + [r for r in rows if r["label"] != "baseline"]
-    row = measure(pfile, d, args.steps, args.points, args.levels, args.half_width,
-                  args.neighbours) | {"label": args.label, "commit": _commit(ROOT), "run": run_id}
-    _print(row)
-    if rows and rows[0]["label"] == "baseline":
-        row["speedup_vs_baseline"] = rows[0]["seconds_per_step"] / row["seconds_per_step"]
-        print(f"speed-up against the baseline row: {row['speedup_vs_baseline']:.2f}x",
-              file=sys.stderr)
+    subs = (False, True) if args.subcycling else (False,)
+    new = measure(pfile, d, args.steps, args.points, args.levels, args.half_width,
+                  args.neighbours, subs, args.repeats)
+    for sub, row in zip(subs, new, strict=True):
+        row |= {"label": args.label + (" subcycled" if sub else ""), "commit": _commit(ROOT),
+                "run": run_id}
+        _print(row)
+        if rows and rows[0]["label"] == "baseline":
+            row["speedup_vs_baseline"] = rows[0]["seconds_per_step"] / row["seconds_per_step"]
+            print(f"speed-up against the baseline row: {row['speedup_vs_baseline']:.2f}x",
+                  file=sys.stderr)
+        if sub:
+            row["speedup_vs_unsubcycled"] = new[0]["seconds_per_step"] / row["seconds_per_step"]
+            print(f"subcycled against unsubcycled, same tree, blocks interleaved: "
+                  f"{row['speedup_vs_unsubcycled']:.2f}x", file=sys.stderr)
     if not rows:  # the first row measured is the baseline
-        row["label"] = "baseline"
-    rows = [r for r in rows if r["label"] != row["label"]] + [row]
+        new[0]["label"] = "baseline"
+    labels = {r["label"] for r in new}
+    rows = [r for r in rows if r["label"] not in labels] + new
     write_json_atomic(args.out, {"machine": machine_info(), "rows": rows})
 
 

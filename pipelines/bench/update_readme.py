@@ -253,18 +253,21 @@ def table_bench_bns(r):
              f"symmetry, finest half-width {m['finest_half_width']:g} M, outer boundary "
              f"{m['outer_boundary']:g} M; dt = {r['rows'][-1]['dt']:.4g} M, "
              f"{r['rows'][-1]['steps_10ms']:.0f} steps for 10 ms; the first row is the "
-             f"baseline; speed-ups are given for the rows measured in the same run as it. Diagnostics: how often the run makes a row "
+             f"baseline; speed-ups are given for the rows measured in the same run as it. Levels subcycled: "
+             f"how many coarse levels step on their own (bssn.subcycling; their figures are means over "
+             f"one whole step of the coarsest level). Diagnostics: how often the run makes a row "
              f"of them (constraint norms included), and whether the figures are means or medians "
              f"over the timed steps.", "",
-             "| row | commit | diagnostics | s/step | h for 10 ms | speed-up | "
+             "| row | commit | diagnostics | levels subcycled | s/step | h for 10 ms | speed-up | "
              + " | ".join(parts) + " |",
-             "|---|---|---|---|---|---|" + "---|" * len(parts)]
+             "|---|---|---|---|---|---|---|" + "---|" * len(parts)]
     base = r["rows"][0]["seconds_per_step"]
     for row in r["rows"]:
         every = row.get("diagnostics_every")
         cadence = (f"every {every:g} M" if every else "every step") + ", " + row.get(
             "statistic", "median")
         lines.append(f"| {row['label']} | {row['commit']} | {cadence} | "
+                     f"{row.get('levels_subcycled', 0)} | "
                      f"{row['seconds_per_step']:.2f} | {row['projected_hours_10ms']:.1f} | "
                      + (f"{base / row['seconds_per_step']:.2f}"
                         if row.get("run") and row.get("run") == r["rows"][0].get("run")

@@ -63,6 +63,8 @@ class CoupledRun(Run):
         self._sources0 = None
         self._sources = None  # the source buffers of _source_buffer
         self._buffers = None  # the rate and the two stage states, reused from step to step
+        self._spare = None  # the next step's state (the last but one), reused
+        self._composite = None  # the mesh at the particles' time for a row, when subcycled
         self.psi4 = None
         if "gw" in scene:
             surface = float(star["tov"]["R_iso"])
@@ -244,7 +246,9 @@ class CoupledRun(Run):
         finer levels (BergerOliger.at)."""
         if self.first == 0:
             return u
-        return self.clock.at(u, t, self.first)
+        if self._composite is None or self._composite.shape != u.shape:
+            self._composite = np.empty_like(u)
+        return self.clock.at(u, t, self.first, self._composite)
 
     def step(self, t_stop):
         u = self.u
@@ -276,7 +280,9 @@ class CoupledRun(Run):
         u2 = self._grid_combine(u, u1, 0.75, 0.25, dt, k1, self._buffer(2), s.t, 2)
         ev2, k2 = self._stage(y2, u2, K, 2)
         new = self._combine(s, y2, 1.0 / 3.0, 2.0 / 3.0, dt, ev2)
-        u_new = np.empty_like(u)
+        if self._spare is None or self._spare.shape != u.shape:
+            self._spare = np.empty_like(u)
+        u_new = self._spare
         u_new[:f] = u[:f]
         ssp_update(u[f:].reshape(-1), u2[f:].reshape(-1), k2[f:].reshape(-1), 1.0 / 3.0,
                    2.0 / 3.0, dt, u_new[f:].reshape(-1))
@@ -308,6 +314,7 @@ class CoupledRun(Run):
             self.schedule.made(s.t)
         self.state = new
         self.spacetime.update(u_new)
+        self._spare = u
         return ev0
 
     # --- output -------------------------------------------------------------------------

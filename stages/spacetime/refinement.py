@@ -147,6 +147,15 @@ def prolong_ghosts(coarse, fine, layout, level):
     _prolong_boxes(np.ascontiguousarray(coarse), fine, _ghost_faces(layout, level), col, wt)
 
 
+@functools.lru_cache(maxsize=64)
+def parent_box(layout, level):
+    """([lo, hi) (2, 3) int64): the box of level - 1's points that the prolongation into
+    `level` reads (its whole extent, ghosts included, with the cubic's columns)."""
+    col, _ = _stencils(layout, level)
+    n = np.array(layout.shape)
+    return np.array([col[np.arange(3), 0], col[np.arange(3), n - 1] + 4], dtype=np.int64)
+
+
 def restrict(data, layout, level):
     """Coarse points of level - 1 whose 2^3 children lie in the interior of `level` take the
     children's average."""

@@ -46,7 +46,7 @@ from numba import prange
 from numpy.polynomial import polynomial as P
 
 from stages.spacetime import bssn_vars as bv
-from stages.spacetime.refinement import restrict
+from stages.spacetime.refinement import parent_box, restrict
 from stages.spacetime.rk import TABLEAUX, integrate
 
 RATIO = 2  # refinement in time, as in space
@@ -62,6 +62,23 @@ def _combine(base, slopes, w, out):
         for i in range(slopes.shape[0]):
             acc += w[i] * slopes[i, p]
         out[p] = acc
+
+
+@numba.njit(cache=True, parallel=True)
+def _combine_box(base, slopes, w, out, box):
+    """out = base + sum_i w_i slopes[i] on the points of box [lo, hi) of level arrays
+    (NVAR, nx, ny, nz) (slopes (S, NVAR, nx, ny, nz))."""
+    lo, hi = box[0], box[1]
+    ni = hi[0] - lo[0]
+    for task in prange(base.shape[0] * ni):
+        v = task // ni
+        i = lo[0] + task - v * ni
+        for j in range(lo[1], hi[1]):
+            for k in range(lo[2], hi[2]):
+                acc = base[v, i, j, k]
+                for s in range(slopes.shape[0]):
+                    acc += w[s] * slopes[s, v, i, j, k]
+                out[v, i, j, k] = acc
 
 
 def _dense_derivatives(tableau, theta):
@@ -180,8 +197,9 @@ class BergerOliger:
             self._finish(u[level], level, self.t0[level], self.dt[level], self.tableau.stages)
 
     def shell(self, level, t, dt, row):
-        """The parent of `level` as its ghosts need it (NVAR, ...): for a step of `level` from
-        t by dt, at stage `row` (S: the step's end), from the parent's step (module doc)."""
+        """The parent of `level` as its ghosts need it (NVAR, ...; valid where prolongation
+        reads it): for a step of `level` from t by dt, at stage `row` (S: the step's end), from
+        the parent's step (module doc)."""
         p = level - 1
         theta0 = _snapped((t - self.t0[p]) / self.dt[p])
         rho = _snapped(dt / self.dt[p])
@@ -191,17 +209,22 @@ class BergerOliger:
                 self._weights.clear()
             self._weights[key] = ghost_weights(self.tableau, theta0, rho)
         w = self.dt[p] * self._weights[key][row]
-        _combine(self.start[p].reshape(-1), self.slopes[p].reshape(self.tableau.stages, -1), w,
-                 self.parent.reshape(-1))
+        # only where the prolongation reads (1/8 of the level, or less)
+        _combine_box(self.start[p], self.slopes[p], w, self.parent,
+                     parent_box(self.system.layout, level))
         return self.parent
 
-    def at(self, u, now, upto):
-        """The mesh at `now` (a new array): each level below `upto` that is inside a step
-        takes its continuous extension at `now` (module doc), then the finer interiors are
-        restricted onto it and the ghosts filled, as at the end of a step."""
-        out = u.copy()
+    def at(self, u, now, upto, out=None):
+        """The mesh at `now`: each level below `upto` that is inside a step takes its
+        continuous extension at `now` (module doc), then the finer interiors are restricted
+        onto it and its ghosts filled, as at the end of a step; the levels from `upto` on are
+        u's. out: the array to fill (u's shape, not u), or None for a new one."""
+        out = np.empty_like(u) if out is None else out
+        out[upto:] = u[upto:]
         for level in range(upto - 1, -1, -1):
-            if not self.synced(level, now):
+            if self.synced(level, now):
+                out[level] = u[level]
+            else:
                 b = _dense_derivatives(self.tableau, (now - self.t0[level]) / self.dt[level])[0]
                 _combine(self.start[level].reshape(-1),
                          self.slopes[level].reshape(self.tableau.stages, -1),
@@ -209,7 +232,8 @@ class BergerOliger:
                 bv.enforce_constraints(out[level])
             if level + 1 < len(out):
                 restrict(out, self.system.layout, level + 1)
-        self.system.fill_ghosts(out)
+        for level in range(min(upto, len(out))):
+            self.system.fill_level_ghosts(out[level], level, out[level - 1] if level else None)
         return out
 
     def _finish(self, y, level, t, dt, row):
