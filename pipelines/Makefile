@@ -8,7 +8,7 @@ export PATH := $(BIN):$(PATH)
 .PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
 	tov-cowling cowling-stress bench-cowling bench-coupled \
 	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn bench-bns gw-teukolsky \
-	bns-lorene-reference tov-dynamic tov-unstable
+	bns-lorene-reference tov-dynamic tov-dynamic-subcycled tov-unstable
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
 # 1e5 APM particles on it, the SLy mass-radius sequence, the special-relativistic shock
@@ -184,24 +184,38 @@ DYN_RES ?= 2000:16 4000:24
 DYN_T ?= 10 ms
 DYN_TMIN ?= 0.3 ms
 DYN_N = $(foreach r,$(DYN_RES),$(firstword $(subst :, ,$(r))))
+# DYN_NAME names the output folder and results/<name>.json; DYN_EXTRA adds scene overrides;
+# DYN_RESTART=1 continues the runs from their checkpoints (a run longer than a session).
+DYN_NAME ?= tov-dynamic
+DYN_EXTRA ?=
+DYN_DIR = $(OUT)/$(DYN_NAME)
 tov-dynamic:
-	@mkdir -p $(OUT)/tov-dynamic
+	@mkdir -p $(DYN_DIR)
 	for r in $(DYN_RES); do n=$${r%:*}; p=$${r#*:}; \
-	  sphincs-id tov $(STAR) --particles $$n --neighbours 100 -o $(OUT)/tov-dynamic/star_$$n.h5 && \
-	  /usr/bin/env time -f %e -o $(OUT)/tov-dynamic/wall_$$n.txt \
-	    sphincs-evolve scenes/tov-dynamic.toml --initial $(OUT)/tov-dynamic/star_$$n.h5 \
-	      --out $(OUT)/tov-dynamic/run_$$n --force scene.t_end="$(DYN_T)" grid.points_per_level=$$p && \
-	  sphincs-analyze modes $(OUT)/tov-dynamic/run_$$n --json --t-min "$(DYN_TMIN)" \
-	    --plot $(OUT)/tov-dynamic/spectrum_$$n.png > $(OUT)/tov-dynamic/modes_$$n.json && \
-	  sphincs-analyze run $(OUT)/tov-dynamic/run_$$n --json > $(OUT)/tov-dynamic/health_$$n.json || exit 1; \
+	  { [ -n "$(DYN_RESTART)" ] || { rm -f $(DYN_DIR)/wall_$$n.txt; \
+	    sphincs-id tov $(STAR) --particles $$n --neighbours 100 -o $(DYN_DIR)/star_$$n.h5; }; } && \
+	  /usr/bin/env time -a -f %e -o $(DYN_DIR)/wall_$$n.txt \
+	    sphincs-evolve scenes/tov-dynamic.toml \
+	      $(if $(DYN_RESTART),--restart,--initial $(DYN_DIR)/star_$$n.h5 --force) \
+	      --out $(DYN_DIR)/run_$$n scene.t_end="$(DYN_T)" grid.points_per_level=$$p $(DYN_EXTRA) && \
+	  sphincs-analyze modes $(DYN_DIR)/run_$$n --json --t-min "$(DYN_TMIN)" \
+	    --plot $(DYN_DIR)/spectrum_$$n.png > $(DYN_DIR)/modes_$$n.json && \
+	  sphincs-analyze run $(DYN_DIR)/run_$$n --json > $(DYN_DIR)/health_$$n.json || exit 1; \
 	done
-	sphincs-analyze constraints $(foreach n,$(DYN_N),$(OUT)/tov-dynamic/run_$(n)) --json \
-	  --plot $(OUT)/tov-dynamic/constraints.png > $(OUT)/tov-dynamic/constraints.json
-	python scripts/modes_summary.py results/tov-dynamic.json \
-	  "K = 100, Gamma = 2, rho_c = 1.28e-3 TOV star, particles and BSSN metric coupled" \
-	  --constraints $(OUT)/tov-dynamic/constraints.json \
-	  $(foreach n,$(DYN_N),$(n):$(OUT)/tov-dynamic/modes_$(n).json:$(OUT)/tov-dynamic/wall_$(n).txt:$(OUT)/tov-dynamic/health_$(n).json)
+	sphincs-analyze constraints $(foreach n,$(DYN_N),$(DYN_DIR)/run_$(n)) --json \
+	  --plot $(DYN_DIR)/constraints.png > $(DYN_DIR)/constraints.json
+	python scripts/modes_summary.py results/$(DYN_NAME).json \
+	  "K = 100, Gamma = 2, rho_c = 1.28e-3 TOV star, particles and BSSN metric coupled$(if $(DYN_EXTRA),; $(DYN_EXTRA))" \
+	  --constraints $(DYN_DIR)/constraints.json \
+	  $(foreach n,$(DYN_N),$(n):$(DYN_DIR)/modes_$(n).json:$(DYN_DIR)/wall_$(n).txt:$(DYN_DIR)/health_$(n).json)
 	python bench/update_readme.py ../README.md results
+
+# The same star with subcycling (issue 17): 3 octant levels of 48 points, outer boundary 80 M,
+# so that level 0 (dx 3.3 M) holds no matter within 8 of its points of level 1's edge and
+# steps on its own; the finest dx (0.83 M) is that of the 4000:24 run above.
+tov-dynamic-subcycled:
+	$(MAKE) tov-dynamic DYN_NAME=tov-dynamic-subcycled DYN_RES=4000:48 \
+	  DYN_EXTRA="grid.levels=3 grid.outer_boundary=80.0 bssn.subcycling=true"
 
 UNSTABLE_T ?= 1 ms
 tov-unstable:
@@ -227,12 +241,21 @@ gw-teukolsky:
 
 # A Schwarzschild puncture on 6 levels for 200 M: it must settle to the trumpet and stay stable.
 PUNCTURE_T ?= 200
+# PUNCTURE_RUNS: unsubcycled and/or subcycled (bssn.subcycling); each replaces its own row.
+PUNCTURE_RUNS ?= unsubcycled subcycled
 bssn-puncture:
 	@mkdir -p $(OUT)/bssn-puncture
-	/usr/bin/env time -f %e -o $(OUT)/bssn-puncture/wall.txt \
-	  sphincs-evolve scenes/bssn-puncture.toml scene.t_end=$(PUNCTURE_T) --out $(OUT)/bssn-puncture/run --force
-	sphincs-analyze constraints $(OUT)/bssn-puncture/run --json --plot $(OUT)/bssn-puncture/constraints.png > $(OUT)/bssn-puncture/constraints.json
-	python scripts/bssn_summary.py puncture results/bssn-puncture.json $(OUT)/bssn-puncture/constraints.json $(OUT)/bssn-puncture/wall.txt
+	for r in $(PUNCTURE_RUNS); do \
+	  /usr/bin/env time -f %e -o $(OUT)/bssn-puncture/wall_$$r.txt \
+	    sphincs-evolve scenes/bssn-puncture.toml scene.t_end=$(PUNCTURE_T) \
+	      bssn.subcycling=$$([ $$r = subcycled ] && echo true || echo false) \
+	      --out $(OUT)/bssn-puncture/run_$$r --force && \
+	  sphincs-analyze constraints $(OUT)/bssn-puncture/run_$$r --json \
+	    --plot $(OUT)/bssn-puncture/constraints_$$r.png > $(OUT)/bssn-puncture/constraints_$$r.json && \
+	  python scripts/bssn_summary.py puncture results/bssn-puncture.json \
+	    $(OUT)/bssn-puncture/constraints_$$r.json $(OUT)/bssn-puncture/wall_$$r.txt $$r || exit 1; \
+	done
+	python bench/update_readme.py ../README.md results
 
 bench: bench-tov bench-apm bench-sph bench-cowling bench-bssn bench-coupled bench-bns
 

@@ -93,7 +93,9 @@ def table_star_modes(r, reference):
         h1_text = f"{h1:.4f} | {100 * row['H1_error']:+.2f} %" if h1 is not None else "- | -"
         line = (f"| {row['n_particles']} | {row['F_kHz']:.4f} | {100 * row['F_error']:+.2f} % | "
                 f"{h1_text} | {row['duration_ms']:.2f} | {row['steps']} | "
-                f"{row['wall_seconds']:.0f} | {row['max_central_density_change']:.3f} | "
+                f"{row['wall_seconds']:.0f}"
+                + (f" ({row['pieces']} pieces)" if row.get("pieces", 1) > 1 else "")
+                + f" | {row['max_central_density_change']:.3f} | "
                 f"{row['energy_drift']:.1e} |")
         if metric:
             line += (f" {100 * row['mean_central_density_change']:+.2f} %, "
@@ -148,14 +150,19 @@ def table_bssn_robust(r):
 
 
 def table_bssn_puncture(r):
-    return "\n".join([stamp(r["machine"]), "",
-                      "| t [M] | stable | min lapse (final) | H_L2 (r > 2 M) at 0 / end | "
-                      "H_L2(t) / H_L2(t/2) | ADM mass at 0 / end | wall [s] |",
-                      "|---|---|---|---|---|---|---|",
-                      f"| {r['t_final_M']:.1f} | {'yes' if r['stable'] else 'no'} | "
-                      f"{r['min_lapse']:.4f} | {r['H_L2_initial']:.2e} / {r['H_L2_final']:.2e} | "
-                      f"{r['late_growth']:.3f} | {r['adm_mass_initial']:.4f} / "
-                      f"{r['adm_mass_final']:.4f} | {r['wall_s']:.0f} |"])
+    rows = r.get("rows", [{"label": "unsubcycled", **r}])
+    lines = ["| run | machine, date | t [M] | stable | min lapse (final) | H_L2 (r > 2 M) at 0 / end | "
+             "H_L2(t) / H_L2(t/2) | ADM mass at 0 / end | wall [s] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for x in rows:
+        m = x["machine"]
+        lines.append(f"| {x['label']} | {m['cpu']}, {m['numba_threads']} threads, {m['date']} | "
+                     f"{x['t_final_M']:.1f} | {'yes' if x['stable'] else 'no'} | "
+                     f"{x['min_lapse']:.4f} | {x['H_L2_initial']:.2e} / {x['H_L2_final']:.2e} | "
+                     f"{x['late_growth']:.3f} | {x['adm_mass_initial']:.4f} / "
+                     f"{x['adm_mass_final']:.4f} | {x['wall_s']:.0f} |")
+    return "\n".join(["Rows measured on different machines compare in physics, not in wall time.",
+                      "", *lines])
 
 
 def table_bench_bssn(r):
@@ -280,6 +287,7 @@ TABLES = {"bench_tov": table_bench_tov, "bench_apm": table_bench_apm, "shocktube
           "bench_sph": table_bench_sph,
           "tov-cowling": functools.partial(table_star_modes, reference="Cowling"),
           "tov-dynamic": functools.partial(table_star_modes, reference="full-GR"),
+          "tov-dynamic-subcycled": functools.partial(table_star_modes, reference="full-GR"),
           "bench_cowling": table_bench_cowling, "bssn-gauge-wave": table_bssn_wave,
           "bssn-linear-wave": table_bssn_wave, "bssn-robust": table_bssn_robust,
           "bssn-puncture": table_bssn_puncture, "bench_bssn": table_bench_bssn,

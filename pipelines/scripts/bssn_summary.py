@@ -3,7 +3,7 @@
   wave     RESULT CONSTRAINTS_JSON QUANTITY WALL...  {"convergence_order": ..} of QUANTITY
   robust   RESULT CONSTRAINTS_JSON...                {"hamiltonian_growth": ..} (largest over the
                                                       production-gauge runs; the others listed)
-  puncture RESULT CONSTRAINTS_JSON WALL              {"t_final_M", "stable", "min_lapse"}
+  puncture RESULT CONSTRAINTS_JSON WALL [LABEL]      {"t_final_M", "stable", "min_lapse"}
 
 CONSTRAINTS_JSON are outputs of `sphincs-analyze constraints --json`; WALL files hold the wall
 time in seconds of each run (GNU time -f %e), in the order of the runs.
@@ -52,10 +52,18 @@ def robust(result, *constraints):
     return out
 
 
-def puncture(result, constraints, wall):
+def puncture(result, constraints, wall, label="unsubcycled"):
+    """One row per label (bssn.subcycling off and on), the other labels' rows kept with their
+    own machine stamps (a result of one object is the unsubcycled row of an older run)."""
     r = _load(constraints)["runs"][0]
     out = {"t_final_M": r["t_final"], "stable": r["stable"], "min_lapse": r["min_lapse_final"]}
-    write_json_atomic(result, {"machine": machine_info(), "wall_s": _wall(wall), **r, **out})
+    rows = []
+    if Path(result).exists():
+        old = _load(result)
+        rows = old.get("rows", [{"label": "unsubcycled", **old}])
+    row = {"label": label, "machine": machine_info(), "wall_s": _wall(wall), **r, **out}
+    rows = [x for x in rows if x["label"] != label] + [row]
+    write_json_atomic(result, {"rows": sorted(rows, key=lambda x: x["label"] != "unsubcycled")})
     return out
 
 

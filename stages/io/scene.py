@@ -144,12 +144,16 @@ SCHEMA = {
     "vacuum": Table("vacuum initial data of a metric-only bssn scene (no particles)", {
         "data": Key("str", REQUIRED, "noise: Minkowski plus noise; linear_wave, gauge_wave: "
                     "plane waves along x through the periodic box; teukolsky: Teukolsky's "
-                    "linearised quadrupole wave about the origin; puncture: Brill-Lindquist",
-                    choices=("noise", "linear_wave", "gauge_wave", "teukolsky", "puncture")),
+                    "linearised quadrupole wave about the origin; puncture: Brill-Lindquist; "
+                    "kerr-schild: a Kerr hole in Kerr-Schild coordinates (spin about z)",
+                    choices=("noise", "linear_wave", "gauge_wave", "teukolsky", "puncture",
+                             "kerr-schild")),
         "amplitude": Key("float", 0.0, "noise amplitude or wave amplitude (teukolsky: a of "
                          "F(x) = a x exp(-x^2/w^2))", check=_ge(0)),
         "width": Key("length", 1.0, "width w of the Teukolsky wave's pulse", check=_gt(0)),
-        "mass": Key("float", 1.0, "puncture mass, Msun", check=_gt(0)),
+        "mass": Key("float", 1.0, "puncture or Kerr-Schild mass, Msun", check=_gt(0)),
+        "spin": Key("float", 0.0, "Kerr-Schild spin a/M about z",
+                    check=Check(lambda v: abs(v) < 1, "in (-1, 1)")),
         "lapse": Key("str", "precollapsed", "puncture lapse: psi^-2 or 1",
                      choices=("precollapsed", "one")),
         "seed": Key("int", 1, "seed of the noise", check=_ge(0)),

@@ -17,6 +17,10 @@ it), phase theta = 2 pi (x - t) / d, as in Alcubierre et al. 2004 (AwA):
   puncture     Brill-Lindquist data of one black hole of mass M at the origin: gamma_ij =
                psi^4 delta_ij, psi = 1 + M / (2 r), K_ij = 0, beta = 0, and the lapse
                "precollapsed" alpha = psi^-2 (or 1).
+  kerr-schild  a Kerr hole of mass M and spin a/M about z at the origin in Kerr-Schild
+               coordinates (stages.spacetime.kerr_schild): regular across the horizon r = r+,
+               with its own lapse and shift; singular on the ring r = 0, which the mesh must
+               keep away from its points (data for the horizon finder, not for evolution).
 
 K_ij = -d_t gamma_ij / (2 alpha) for zero shift. Gt^i comes from finite differences of the
 analytic conformal metric at the evolution's order (bssn_vars.adm_to_bssn) on every point.
@@ -27,9 +31,9 @@ import math
 import numpy as np
 
 from stages.spacetime import bssn_vars as bv
-from stages.spacetime import teukolsky
+from stages.spacetime import kerr_schild, teukolsky
 
-KINDS = ("noise", "linear_wave", "gauge_wave", "teukolsky", "puncture")
+KINDS = ("noise", "linear_wave", "gauge_wave", "teukolsky", "puncture", "kerr-schild")
 PERIODIC = ("noise", "linear_wave", "gauge_wave")  # need a periodic box
 EXACT = ("linear_wave", "gauge_wave", "teukolsky")  # have a (linearised) solution at every t
 
@@ -69,6 +73,9 @@ def exact_adm(kind, p, layout, level, t):
         adm[4] = adm[7] = adm[9] = psi4
         if p["lapse"] == "precollapsed":
             adm[0] = 1.0 / np.sqrt(psi4)
+    elif kind == "kerr-schild":
+        x, y, z = np.broadcast_arrays(x, y, z)
+        adm[4:10], kij, adm[0], adm[1:4] = kerr_schild.adm(x, y, z, p["mass"], p.get("spin", 0.0))
     elif kind != "noise":
         raise ValueError(f"unknown vacuum data {kind!r}")
     return adm, kij
