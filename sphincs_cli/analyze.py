@@ -362,6 +362,34 @@ def constraints_cmd(run_dirs, quantity, plot, as_json):
         click.echo(f"convergence order of {q}: {orders}")
 
 
+@main.command("horizons")
+@click.argument("run_dir", type=click.Path(file_okay=False))
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="write a plot (PNG) of the masses, spins and radii against time.")
+@click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
+@guarded
+def horizons_cmd(run_dir, plot, as_json):
+    """Apparent horizons of a bssn run with a [horizons] table: the last find (time, area,
+    irreducible mass sqrt(A/16 pi), spin from the circumference ratio and from the flat
+    rotational vector, Christodoulou mass, centre, coordinate radii, residual max |Theta|)
+    and, in the JSON, every find against time."""
+    from stages.analyze.horizons import horizons_report, plot_horizons
+
+    rep = horizons_report(run_dir)
+    if plot:
+        plot_horizons(rep, plot)
+    if as_json:
+        print_json(rep)
+        return
+    state = "found" if rep["found"] else "NOT found"
+    click.echo(f"last horizon {state} at t = {rep['time']:.6g} ({rep['finds']} found, "
+               f"{rep['failures']} not; first at t = {rep['first_found_time']})")
+    for k in ("area", "M_irr", "M_christodoulou", "chi", "chi_flat", "J", "radius_mean",
+              "radius_min", "radius_max", "residual"):
+        click.echo(f"  {k:16} {rep[k]:.8g}")
+    click.echo(f"  {'centre':16} {rep['centre']}")
+
+
 @main.command("gw")
 @click.argument("run_dir", type=click.Path(file_okay=False))
 @click.option("--source", type=click.Choice(["psi4", "quadrupole"]), default="psi4",

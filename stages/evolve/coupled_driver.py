@@ -32,7 +32,7 @@ import numpy as np
 from stages.coupling.tmunu import map_to_mesh, mesh_sources, particle_tmunu
 from stages.errors import SimulationError, UserInputError
 from stages.evolve.driver import Run
-from stages.evolve.run_common import Psi4Record, RowSchedule
+from stages.evolve.run_common import HorizonRecord, Psi4Record, RowSchedule
 from stages.evolve.vacuum_driver import bssn_params
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
@@ -72,8 +72,12 @@ class CoupledRun(Run):
                 raise UserInputError(f"gw.radii must lie outside the star (R = {surface:.4g} in "
                                      f"isotropic coordinates): psi4 is the vacuum Weyl scalar")
             self.psi4 = Psi4Record(scene, self.layout, self.bssn.params.fd_order)
-        if self.psi4 is not None and state is not None and state.step > 0:  # a restart
-            self.psi4.restore(self.out / "diagnostics.nc", state.t)
+        self.horizons = (HorizonRecord(scene["horizons"], self.layout)
+                         if "horizons" in scene else None)
+        if state is not None and state.step > 0:  # a restart
+            for record in (self.psi4, self.horizons):
+                if record is not None:
+                    record.restore(self.out / "diagnostics.nc", state.t)
         # rows (and psi4) every output.diagnostics_every of time; con2prim_floored counts the
         # floored evaluations since the last row
         self.schedule = RowSchedule(scene["output"]["diagnostics_every"])
@@ -309,6 +313,9 @@ class CoupledRun(Run):
                 row["levels_subcycled"] = f
             if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
                 self.psi4.record(s.t, mesh)
+            if self.horizons is not None and self.horizons.due(s.t, row["min_lapse_mesh"],
+                                                               initial=s.step == 0):
+                self.horizons.record(s.t, mesh)
             self.rows.append(row)
             self._floored = 0
             self.schedule.made(s.t)
@@ -319,7 +326,8 @@ class CoupledRun(Run):
 
     # --- output -------------------------------------------------------------------------
     def timeseries_groups(self):
-        return self.psi4.groups() if self.psi4 is not None else None
+        return {**(self.psi4.groups() if self.psi4 else {}),
+                **(self.horizons.groups() if self.horizons else {})} or None
 
     def write_checkpoint(self, state=None):
         super().write_checkpoint(state)

@@ -1,4 +1,5 @@
-"""What every evolution loop shares: output schedules, the restart check, the psi4 record."""
+"""What every evolution loop shares: output schedules, the restart check, the psi4 and horizon
+records."""
 
 import math
 
@@ -7,6 +8,7 @@ import xarray as xr
 
 from stages.errors import UserInputError
 from stages.io.timeseries import has_group, read_timeseries
+from stages.spacetime import horizon as hz
 from stages.spacetime.psi4 import Extraction
 
 
@@ -99,3 +101,93 @@ class Psi4Record:
         self.times = list(ds["time"].values[keep])
         vals = ds["psi4_re"].values[keep] + 1j * ds["psi4_im"].values[keep]
         self.values = list(vals)
+
+
+class HorizonRecord:
+    """Apparent-horizon finds of a bssn scene's [horizons] table: one every `every` of time
+    once the mesh's minimum lapse is below `lapse_below`, each seeded by the linear
+    extrapolation of the last two finds (the last one, the guess radius, or the scan of
+    coordinate spheres before that); written as the group "horizons" of diagnostics.nc (dim
+    time; found, area, M_irr, chi, chi_flat, J, M_christodoulou, centre_x/y/z, radius_mean/min/
+    max, residual, iterations). A find that fails is recorded (found = 0) and the run goes on."""
+
+    GROUP = hz.GROUP
+    KEYS = hz.RECORD_KEYS
+
+    def __init__(self, table, layout):
+        self.table = table
+        self.layout = layout
+        centre = table["centre"]
+        if len(centre) != 3:
+            raise UserInputError(f"horizons.centre must be three coordinates, not {centre!r}")
+        self.centre = np.array(centre, dtype=np.float64)
+        for d, (c, m) in enumerate(zip(self.centre, layout.mirrored, strict=True)):
+            if abs(c) >= layout.outer or (m and c != 0.0):
+                raise UserInputError(
+                    f"horizons.centre {centre!r} must lie on the mesh (|x_i| < "
+                    f"{layout.outer:g}) and on its mirror planes ({'xyz'[d]} = 0 here)")
+        self.finder = hz.Finder(l_max=table["l_max"], n_theta=table["n_theta"] or None)
+        self.rows = []
+        self.finds = []  # (time, coefficients) of the last two successful finds
+
+    def due(self, t, min_lapse, initial=False):
+        if initial and not self.table["initial"]:
+            return False
+        if self.table["lapse_below"] < 1.0 and min_lapse >= self.table["lapse_below"]:
+            return False  # 1 searches from the start, whatever the lapse
+        return not self.rows or t >= self.rows[-1]["time"] + self.table["every"] - 1e-9
+
+    def _seed(self, t, slice_):
+        if len(self.finds) == 2:
+            (t0, a0), (t1, a1) = self.finds
+            return a1 + (a1 - a0) * (t - t1) / (t1 - t0) if t1 > t0 else a1
+        if self.finds:
+            return self.finds[-1][1]
+        if self.table["guess_radius"] > 0:
+            return self.table["guess_radius"]
+        lay = self.layout
+        return self.finder.scan(slice_, self.centre, 0.5 * lay.dx(lay.levels - 1),
+                                0.5 * lay.outer)
+
+    def record(self, t, u):
+        """A find on the BSSN state u at time t; returns its row."""
+        slice_ = hz.Slice(self.layout, hz.horizon_fields(u))
+        seed = self._seed(t, slice_)
+        if seed is None:
+            h = hz.Horizon(False, self.centre, np.zeros(self.finder.grid.n_coef), 0, np.nan,
+                           message="no coordinate sphere with a sign change of the expansion")
+        else:
+            h = self.finder.find(slice_, self.centre, seed)
+            if not h.found and self.finds and self.table["guess_radius"] > 0:
+                h = self.finder.find(slice_, self.centre, self.table["guess_radius"])
+        if h.found:
+            self.finds = [*self.finds[-1:], (t, h.coefficients)]
+        row = {"time": t, **h.record()}
+        self.rows.append(row)
+        return row
+
+    def dataset(self):
+        t = np.array([r["time"] for r in self.rows])
+        ds = xr.Dataset({k: ("time", np.array([float(r[k]) for r in self.rows]))
+                         for k in self.KEYS}, coords={"time": t})
+        ds.attrs.update({"format": "sphincs-horizons", "format_version": 1,
+                         "l_max": self.finder.grid.l_max, "n_theta": self.finder.grid.n_theta,
+                         "n_phi": self.finder.grid.n_phi})
+        return ds
+
+    def groups(self):
+        return {self.GROUP: self.dataset()} if self.rows else {}
+
+    def restore(self, path, t):
+        """Keep the finds of an earlier run up to time t (a restart); the seeds start over
+        from the last one's radius."""
+        if not (path.exists() and has_group(path, self.GROUP)):
+            return
+        ds = read_timeseries(path, self.GROUP)
+        keep = ds["time"].values <= t * (1 + 1e-12)
+        self.rows = [{"time": float(ds["time"].values[i]),
+                      **{k: float(ds[k].values[i]) for k in self.KEYS}}
+                     for i in np.nonzero(keep)[0]]
+        found = [r for r in self.rows if r["found"]]
+        if found:
+            self.finds = [(found[-1]["time"], self.finder.sphere(found[-1]["radius_mean"]))]

@@ -5,11 +5,13 @@ and the Hamiltonian constraint H on every level, ghosts included, as sphincs gri
 the time and step as root attributes), diagnostics.nc (time series: H, M and G norms over the
 composite grid, H_max, min_lapse, and the ADM mass estimate for an isolated system or the
 error against the exact solution for the plane waves; with a [gw] table, psi4 modes on the
-extraction spheres as its group "psi4"), checkpoint.nc (the state, a grid file
+extraction spheres as its group "psi4"; with a [horizons] table, the apparent-horizon finds
+as its group "horizons", run_common.HorizonRecord), checkpoint.nc (the state, a grid file
 whose root attribute kind = "checkpoint"). A step is the mesh's `advance`: with
 bssn.subcycling the coarsest level's courant dx_0, the finer levels catching up (a step cut
 short to land on an output time shortens every level's in proportion). A step that leaves a
 non-finite value anywhere stops the run; the checkpoint then holds the last good state.
+scene.t_end = 0 makes the initial data's row (and horizon) and checkpoint only.
 """
 
 import time
@@ -19,7 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from stages.errors import SimulationError, UserInputError
-from stages.evolve.run_common import Psi4Record, RowSchedule, check_same_physics, next_multiple
+from stages.evolve.run_common import (
+    HorizonRecord,
+    Psi4Record,
+    RowSchedule,
+    check_same_physics,
+    next_multiple,
+)
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.io.timeseries import read_timeseries, write_timeseries
@@ -56,6 +64,11 @@ def _check_scene(scene, layout):
     if data == "teukolsky" and not 0.0 < scene["vacuum"]["amplitude"] < 1e-2:
         raise UserInputError(f"a Teukolsky wave needs 0 < vacuum.amplitude < 0.01 (it is a "
                              f"linearised solution), not {scene['vacuum']['amplitude']:g}")
+    radius = scene["vacuum"]["mass_radius"]
+    if not periodic and radius >= layout.outer - layout.ghost * layout.dx(0):
+        raise UserInputError(f"vacuum.mass_radius = {radius:g} must lie inside level 0's "
+                             f"interior (< {layout.outer - layout.ghost * layout.dx(0):g}); "
+                             f"0 takes half the outer boundary")
     if data == "puncture":
         if scene["vacuum"]["mass"] >= layout.outer / 4:
             raise UserInputError(f"a puncture of mass {scene['vacuum']['mass']:g} does not fit an "
@@ -82,6 +95,8 @@ class VacuumRun:
         self.schedule = RowSchedule(scene["output"]["diagnostics_every"])
         self.psi4 = (Psi4Record(scene, self.layout, self.system.params.fd_order)
                      if "gw" in scene else None)
+        self.horizons = (HorizonRecord(scene["horizons"], self.layout)
+                         if "horizons" in scene else None)
 
     @classmethod
     def from_scene(cls, scene, outdir, progress=None):
@@ -115,6 +130,8 @@ class VacuumRun:
         if run.psi4 is not None:
             run.psi4.restore(diag, t)
             run.psi4.adm_mass = rows[0].get("adm_mass", 0.0) if rows else 0.0
+        if run.horizons is not None:
+            run.horizons.restore(diag, t)
         return run
 
     # --- measuring ----------------------------------------------------------------------
@@ -122,6 +139,9 @@ class VacuumRun:
         row = {"time": self.t, "step": self.step_count, "dt": dt}
         row |= bd.constraint_norms(self.u, self.layout, self.system.params, self.weights)
         row["min_lapse"] = bd.min_lapse(self.u, self.layout)
+        if self.horizons is not None and self.horizons.due(self.t, row["min_lapse"],
+                                                           initial=self.step_count == 0):
+            self.horizons.record(self.t, self.u)
         if self.kind in vacuum_data.EXACT:
             row["solution_error"] = bd.solution_error(self.u, self.layout, self.kind,
                                                       self.vacuum, self.t)
@@ -156,7 +176,12 @@ class VacuumRun:
         if self.rows:
             write_timeseries(self.out / "diagnostics.nc", self.rows,
                              {"scene": self.scene["scene"]["name"], "kind": "bssn-vacuum"},
-                             self.psi4.groups() if self.psi4 else None)
+                             self.timeseries_groups())
+
+    def timeseries_groups(self):
+        """netCDF groups beside the rows: psi4 modes and horizon finds, where recorded."""
+        return {**(self.psi4.groups() if self.psi4 else {}),
+                **(self.horizons.groups() if self.horizons else {})} or None
 
     # --- stepping -----------------------------------------------------------------------
     def step(self, t_stop):
@@ -201,5 +226,8 @@ class VacuumRun:
                     self.rows.append(self.diagnostics_row(0.0))
                 self.write_checkpoint()
                 next_ckpt += out["checkpoint_every"]
+        if self.step_count == 0 and not self.rows:  # t_end = 0: the initial data only
+            self.rows.append(self.diagnostics_row(0.0))
+            self.write_checkpoint()
         self.wall += time.perf_counter() - t0
         return self

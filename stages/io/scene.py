@@ -62,7 +62,8 @@ SCHEMA = {
         "name": Key("str", REQUIRED, "the problem's name", check=_NON_EMPTY),
         "spacetime": Key("str", REQUIRED, "flat, frozen (Cowling) or evolved (BSSN) metric",
                          choices=("minkowski", "cowling", "bssn")),
-        "t_end": Key("time", REQUIRED, 'end time: code units or "5 ms"', check=_gt(0)),
+        "t_end": Key("time", REQUIRED, 'end time: code units or "5 ms" (0: the initial data '
+                     "only, its diagnostics and horizons)", check=_ge(0)),
     }),
     "eos": Table("equation of state", {
         "kind": Key("str", "ideal_gas", "ideal_gas, polytrope, hybrid, piecewise or a preset name",
@@ -159,6 +160,21 @@ SCHEMA = {
         "seed": Key("int", 1, "seed of the noise", check=_ge(0)),
         "mass_radius": Key("length", 0.0, "half-width of the cube of the ADM mass estimate; 0: "
                            "half the outer boundary", check=_ge(0)),
+    }, needed_when=("scene.spacetime", ("bssn",)), optional=True),
+    "horizons": Table("apparent-horizon finds of a bssn scene (stages.spacetime.horizon), a "
+                      "row of the diagnostics' group 'horizons' per find", {
+        "every": Key("time", 1.0, "time between finds", check=_gt(0)),
+        "lapse_below": Key("float", 1.0, "search only once the mesh's minimum lapse is below "
+                           "this (1: from the start)", check=Check(lambda v: 0 < v <= 1,
+                                                                   "in (0, 1]")),
+        "centre": Key("list[length]", [0.0, 0.0, 0.0], "centre of the surfaces r = h(theta, "
+                      "phi), three coordinates"),
+        "guess_radius": Key("length", 0.0, "seed radius of the first find; 0: the outermost "
+                            "sign change of the expansion on coordinate spheres", check=_ge(0)),
+        "l_max": Key("int", 8, "largest l of the surface's spherical harmonics", check=_ge(2)),
+        "n_theta": Key("int", 0, "Gauss-Legendre nodes in cos(theta) of the surface grid; 0: "
+                       "l_max + 3", check=_ge(0)),
+        "initial": Key("bool", True, "also search the initial data (t = 0)"),
     }, needed_when=("scene.spacetime", ("bssn",)), optional=True),
     "gw": Table("gravitational-wave extraction of a bssn scene: psi4 on coordinate spheres, "
                 "modes of spin weight -2 with every diagnostics row (GW.md C.1)", {

@@ -33,7 +33,10 @@ the spin from the ratio of polar to equatorial proper circumference matched to K
 (Alcubierre et al. 2005, PRD 72, 124018, sec. IV), the flat rotational vector's angular
 momentum J = (1/8 pi) oint phi^i s^j K_ij dA with phi = (-(y - c_y), x - c_x, 0) and
 chi_flat = J / M_C^2, the Christodoulou mass M_C^2 = M_irr^2 + J^2 / (4 M_irr^2), the mean,
-minimum and maximum coordinate radius, and the residual: max |Theta| on the surface grid.
+minimum and maximum coordinate radius, and the residual: max |Theta| on the surface grid. A
+find counts when Newton's step has fallen below tol and the residual is below residual_tol
+times a sphere's expansion 2 / r: the pointwise expansion is then what the interpolation of
+the data leaves (a surface where the data do not hold one never gets there: Newton wanders).
 """
 
 from dataclasses import dataclass, field
@@ -166,6 +169,13 @@ def expansion(q, theta, phi, g, dg, k):
     return np.einsum("pij,pij->p", m, (hess - chris) / norm[:, None, None] - k)
 
 
+# a run's record of finds: the group of diagnostics.nc and its variables (dim time)
+GROUP = "horizons"
+RECORD_KEYS = ("found", "iterations", "area", "M_irr", "chi", "chi_flat", "J", "M_christodoulou",
+               "centre_x", "centre_y", "centre_z", "radius_mean", "radius_min", "radius_max",
+               "residual")
+
+
 @dataclass
 class Horizon:
     found: bool
@@ -197,12 +207,14 @@ class Horizon:
 class Finder:
     """Apparent-horizon finder on a Slice, spectral in (theta, phi) up to l_max."""
 
-    def __init__(self, l_max=8, n_theta=None, tol=1e-9, max_iter=40, residual_tol=1e-2,
+    def __init__(self, l_max=8, n_theta=None, tol=1e-9, max_iter=40, residual_tol=0.1,
                  max_move=0.2):
         self.grid = SurfaceGrid.make(l_max, n_theta)
         self.tol = tol
         self.max_iter = max_iter
-        self.residual_tol = residual_tol  # max |Theta| (1/length) a find must reach
+        # the largest max |Theta| of a find, in units of a sphere's 2 / r: what the data's
+        # interpolation leaves (0.07 on the puncture at t = 0 with dx = M/8)
+        self.residual_tol = residual_tol
         self.max_move = max_move  # Newton's largest step, as a part of the smallest radius
 
     def _surface(self, a):
@@ -270,7 +282,7 @@ class Finder:
                            message=f"no convergence in {self.max_iter} Newton iterations")
         theta, on = self.theta_on(slice_, centre, a)
         residual = float(np.abs(theta).max())
-        if not residual < self.residual_tol:
+        if not residual * (gr.weight @ q[0]) / (8 * np.pi) < self.residual_tol:
             return Horizon(False, centre, a, it, residual,
                            message=f"Newton settled where max |Theta| = {residual:.3g}")
         hz = Horizon(True, centre, a, it, residual)

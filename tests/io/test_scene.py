@@ -70,7 +70,7 @@ def _missing(key):
     (MINIMAL + "[hydro]\ncourant = 1.5\n", (), r"hydro.courant must be in \(0, 1\] \(got 1.5\)"),
     (MINIMAL + "[hydro]\nneighbours = 5\n", (), r"hydro.neighbours must be 0 .* or >= 8"),
     (MINIMAL + "[eos]\ngamma = 1\n", (), r"eos.gamma must be > 1 \(got 1\)"),
-    (MINIMAL.replace("0.4", '"-5 ms"'), (), r"scene.t_end must be > 0 \(got '-5 ms'\)"),
+    (MINIMAL.replace("0.4", '"-5 ms"'), (), r"scene.t_end must be >= 0 \(got '-5 ms'\)"),
     (MINIMAL.replace("0.4", '"5 parsec"'), (), r"scene.t_end: unknown time unit 'parsec'"),
     (MINIMAL + "[hydro]\nkernel = 'gaussian'\n", (),
      r"hydro.kernel must be one of 'wendland_c6', 'wendland_c4', 'wendland_c2', 'cubic_spline'"),
@@ -204,7 +204,7 @@ def test_describe_schema_lists_every_key():
         assert f"[{table}]" in text
         for key in spec.keys:
             assert f"  {key} (" in text
-    assert "t_end (time, required, > 0)" in text
+    assert "t_end (time, required, >= 0)" in text
     assert 'kernel (str, default "wendland_c6", one of wendland_c6|' in text
 
 
