@@ -40,6 +40,10 @@ demo-bssn:
 	sphincs-analyze constraints $(OUT)/demo/gw_50 $(OUT)/demo/gw_100 --json --plot $(OUT)/demo/bssn_gauge_wave.png > $(OUT)/demo/bssn_gw.json
 	sphincs-evolve scenes/bssn-puncture.toml scene.t_end=20 grid.levels=5 grid.points_per_level=24 grid.outer_boundary=48 vacuum.mass_radius=40 --out $(OUT)/demo/bh --force
 	sphincs-analyze constraints $(OUT)/demo/bh --json --plot $(OUT)/demo/bssn_puncture.png > $(OUT)/demo/bssn_bh.json
+	sphincs-analyze horizons $(OUT)/demo/bh --json --plot $(OUT)/demo/bssn_puncture_horizon.png > $(OUT)/demo/bh_horizon.json
+	sphincs-evolve scenes/bssn-puncture.toml scene.t_end=0 vacuum.data=\'kerr-schild\' vacuum.spin=0.6 vacuum.mass_radius=0 \
+	  grid.levels=2 grid.points_per_level=32 grid.outer_boundary=8 grid.symmetry=\'bitant\' horizons.guess_radius=2.5 --out $(OUT)/demo/kerr --force
+	sphincs-analyze horizons $(OUT)/demo/kerr --json > $(OUT)/demo/kerr_horizon.json
 
 # Gravitational waves: Teukolsky's quadrupole wave at the coarsest pipeline resolution, its
 # strain at infinity against the analytic peak

@@ -21,6 +21,11 @@ REFERENCES = [
     ("cowling.json", "H1_kHz", 4.5494, 0.03, "Cowling H1 from 4000 particles over 2 ms"),
     ("bssn_gw.json", "convergence_order", 4.0, 0.05, "BSSN gauge wave: H converges at the FD order 4"),
     ("bssn_bh.json", "runs.0.adm_mass_final", 1.0, 0.01, "BSSN puncture M = 1: ADM mass at r = 40 after 20 M"),
+    ("bh_horizon.json", "M_irr", 1.0, 0.015,
+     "puncture M = 1: apparent horizon's M_irr at 20 M (dx = M/5.3; 0.886 at t = 0, unresolved)"),
+    ("kerr_horizon.json", "area", 45.2389, 1e-3, "Kerr-Schild chi = 0.6: horizon area 8 pi M r+"),
+    ("kerr_horizon.json", "chi", 0.6, 2e-3, "Kerr-Schild chi = 0.6: spin from the circumferences"),
+    ("kerr_horizon.json", "chi_flat", 0.6, 2e-3, "Kerr-Schild chi = 0.6: spin from J_flat / M_C^2"),
     ("gw.json", "modes.0.amplitude_max", 9.4101e-6, 0.05,
      "Teukolsky wave: peak r h^20 at infinity, sqrt(6 pi/5) max|F^(4)| (dx = w/3.75)"),
 ]

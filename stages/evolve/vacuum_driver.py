@@ -65,10 +65,10 @@ def _check_scene(scene, layout):
         raise UserInputError(f"a Teukolsky wave needs 0 < vacuum.amplitude < 0.01 (it is a "
                              f"linearised solution), not {scene['vacuum']['amplitude']:g}")
     radius = scene["vacuum"]["mass_radius"]
-    if not periodic and radius >= layout.outer - layout.ghost * layout.dx(0):
+    if not periodic and radius >= layout.outer - layout.dx(0):
         raise UserInputError(f"vacuum.mass_radius = {radius:g} must lie inside level 0's "
-                             f"interior (< {layout.outer - layout.ghost * layout.dx(0):g}); "
-                             f"0 takes half the outer boundary")
+                             f"interior (< {layout.outer - layout.dx(0):g}); 0 takes half the "
+                             f"outer boundary")
     if data == "puncture":
         if scene["vacuum"]["mass"] >= layout.outer / 4:
             raise UserInputError(f"a puncture of mass {scene['vacuum']['mass']:g} does not fit an "

@@ -408,6 +408,9 @@ def _resolve_key(name, key, given, source):
 
 
 def _check_rules(scene):
+    if scene["scene"]["t_end"] == 0 and scene["scene"].get("spacetime") != "bssn":
+        raise UserInputError("scene.t_end must be > 0 (0, the initial data only, is for bssn "
+                             "scenes)")
     for left, op, right in RULES:
         (lt, lk), (rt, rk) = left.split("."), right.split(".")
         if lt in scene and rt in scene:

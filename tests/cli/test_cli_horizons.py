@@ -18,7 +18,8 @@ SMALL_PUNCTURE = ["grid.levels=4", "grid.points_per_level=24", "grid.outer_bound
                   "vacuum.mass_radius=5.0", "output.diagnostics_every=0.5"]
 KERR = ["vacuum.data='kerr-schild'", "vacuum.spin=0.6", "grid.levels=2",
         "grid.points_per_level=32", "grid.outer_boundary=8.0", "grid.symmetry='bitant'",
-        "scene.t_end=0", "horizons.guess_radius=2.5", "vacuum.mass_radius=0"]
+        "scene.t_end=0", "horizons.guess_radius=2.5", "horizons.l_max=8",
+        "vacuum.mass_radius=0"]
 
 
 def invoke(cli, args):
