@@ -118,3 +118,23 @@ def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     r = CliRunner().invoke(evolve.main, [SCENE, *SMALL, "--initial", str(star), "--out",
                                          str(tmp_path / "b"), "--grid", "x.nc"])
     assert r.exit_code == 2
+
+
+def test_horizon_search_on_a_star_finds_none_and_the_run_goes_on(star, tmp_path):
+    """A [horizons] table in a coupled scene: the TOV star is untrapped, so every search is
+    recorded as not found in the diagnostics' horizons group; with lapse_below under the
+    star's central lapse (0.67 on the mesh) no search is made at all."""
+    from stages.io.timeseries import has_group
+    from stages.spacetime.horizon import GROUP
+
+    for below, searched in ((1.0, True), (0.3, False)):
+        out = tmp_path / str(below)
+        scene = load_scene(SCENE, [*SMALL, "scene.t_end=0.5", "output.checkpoint_every=0.5",
+                                   f"horizons.lapse_below={below}", "horizons.every=0.25",
+                                   "horizons.guess_radius=4.0", "horizons.l_max=4"])
+        run = CoupledRun.from_initial(scene, star, out)
+        run.run()
+        assert has_group(out / "diagnostics.nc", GROUP) == searched
+        if searched:
+            found = read_timeseries(out / "diagnostics.nc", GROUP)["found"].values
+            assert len(found) >= 2 and not found.any()
