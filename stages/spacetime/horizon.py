@@ -216,6 +216,7 @@ class Finder:
         # interpolation leaves (0.07 on the puncture at t = 0 with dx = M/8)
         self.residual_tol = residual_tol
         self.max_move = max_move  # Newton's largest step, as a part of the smallest radius
+        self._bases = {}
 
     def _surface(self, a):
         """(6, points) h and its angular derivatives for coefficients a."""
@@ -306,9 +307,19 @@ class Finder:
         return None
 
     # --- what a found surface measures ---------------------------------------------------
+    def _basis(self, theta, phi):
+        """real_harmonics at fixed directions, made once per finder (the curves'; the surface
+        grid's is the grid's own)."""
+        if theta is self.grid.theta:
+            return self.grid.basis
+        key = (theta.tobytes(), phi.tobytes())
+        if key not in self._bases:
+            self._bases[key] = real_harmonics(self.grid.l_max, theta, phi)
+        return self._bases[key]
+
     def _tangents(self, centre, a, theta, phi):
         """Points, d x/d theta, d x/d phi of the surface at (theta, phi)."""
-        b = real_harmonics(self.grid.l_max, theta, phi)
+        b = self._basis(theta, phi)
         h, h_t, h_p = (b[s] @ a for s in range(3))
         n, n_t, n_p, _, _, _ = _frames(theta, phi)
         x = centre + h[:, None] * n
