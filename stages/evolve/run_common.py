@@ -151,7 +151,7 @@ class HorizonRecord:
 
     def record(self, t, u):
         """A find on the BSSN state u at time t; returns its row."""
-        slice_ = hz.Slice(self.layout, hz.horizon_fields(u))
+        slice_ = hz.Slice.from_bssn(self.layout, u)
         seed = self._seed(t, slice_)
         if seed is None:
             h = hz.Horizon(False, self.centre, np.zeros(self.finder.grid.n_coef), 0, np.nan,

@@ -57,30 +57,45 @@ _J = np.array([0, 1, 2, 1, 2, 2])
 _SYM = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])  # (i, j) -> index of the 6 components
 
 
-def horizon_fields(u):
-    """(levels, 12, ...) gamma_ij and K_ij (FIELDS) of a BSSN state (levels, NVAR, ...)."""
-    out = np.empty((u.shape[0], len(FIELDS), *u.shape[2:]))
-    for level in range(u.shape[0]):
-        adm, kij = bv.bssn_to_adm(u[level])
-        out[level, :6] = adm[4:10]
-        out[level, 6:] = kij
-    return out
+# the BSSN variables a slice needs: the first 14 of bssn_vars.BSSN_FIELDS
+_BSSN = bv.BSSN_FIELDS[:14]
+assert (_BSSN[bv.W], _BSSN[bv.GT], _BSSN[bv.K], _BSSN[bv.AT]) == ("W", "gt_xx", "K", "At_xx")
+BSSN_PARITY = tensor_parity(_BSSN)
 
 
 class Slice:
-    """gamma_ij, d_k gamma_ij and K_ij anywhere on a nested mesh (levels, 12, ...)."""
+    """gamma_ij, d_k gamma_ij and K_ij anywhere on a nested mesh, from fields (levels, 12, ...)
+    gamma_ij and K_ij (FIELDS), or with `from_bssn` from the BSSN variables: then W, gt_ij,
+    At_ij and K are interpolated, which stay smooth where gamma_ij = gt_ij / W^2 does not (a
+    puncture's W ~ r), and
 
-    def __init__(self, layout, fields):
+        gamma_ij = gt_ij / W^2,  K_ij = (At_ij + gt_ij K / 3) / W^2,
+        d_k gamma_ij = d_k gt_ij / W^2 - 2 gt_ij d_k W / W^3."""
+
+    def __init__(self, layout, fields, bssn=False):
         self.layout = layout
         self.fields = np.ascontiguousarray(fields, dtype=np.float64)
+        self.bssn = bssn
+
+    @classmethod
+    def from_bssn(cls, layout, u):
+        return cls(layout, u[:, :len(_BSSN)], bssn=True)
 
     def at(self, x):
         """(gamma (n, 3, 3), dgamma (n, 3, 3, 3) as d_k gamma_ij [n, k, i, j], K (n, 3, 3),
         level (n,); -1 where a point is off the mesh)."""
-        v, dv, level = hermite.interpolate_fields(self.fields, self.layout, PARITY, x)
-        g = v[:, :6][:, _SYM]
-        k = v[:, 6:][:, _SYM]
-        dg = dv[:, :, :6][:, :, _SYM]
+        if not self.bssn:
+            v, dv, level = hermite.interpolate_fields(self.fields, self.layout, PARITY, x)
+            return v[:, :6][:, _SYM], dv[:, :, :6][:, :, _SYM], v[:, 6:][:, _SYM], level
+        v, dv, level = hermite.interpolate_fields(self.fields, self.layout, BSSN_PARITY, x)
+        w = v[:, bv.W]
+        iw2 = (1.0 / (w * w))[:, None, None]
+        gt = v[:, bv.GT:bv.GT + 6][:, _SYM]
+        g = gt * iw2
+        k = (v[:, bv.AT:bv.AT + 6][:, _SYM] + gt * (v[:, bv.K] / 3.0)[:, None, None]) * iw2
+        dgt = dv[:, :, bv.GT:bv.GT + 6][:, :, _SYM]
+        dw = dv[:, :, bv.W] / w[:, None]  # d_k W / W
+        dg = dgt * iw2[:, None] - 2.0 * gt[:, None] * (dw[:, :, None, None] * iw2[:, None])
         return g, dg, k, level
 
 

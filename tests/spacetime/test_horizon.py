@@ -152,5 +152,5 @@ def test_kerr_schild_is_a_vacuum_data_kind():
     reads it back from them (bssn -> gamma_ij, K_ij) and finds area 8 pi M r+."""
     lay = MeshLayout(levels=2, points=48, outer=8.0, symmetry="bitant")
     u = vd.initial_bssn("kerr-schild", {"mass": 1.0, "spin": 0.5, "amplitude": 0.0}, lay, 4)
-    h = hz.Finder(l_max=8).find(hz.Slice(lay, hz.horizon_fields(u)), np.zeros(3), 2.5)
+    h = hz.Finder(l_max=8).find(hz.Slice.from_bssn(lay, u), np.zeros(3), 2.5)
     assert h.found and abs(h.area / (8 * np.pi * ks.horizon_radius(1.0, 0.5)) - 1) < 1e-3
