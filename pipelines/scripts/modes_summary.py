@@ -28,7 +28,8 @@ def main(out_json, problem, *runs):
         n, modes, wall, diag = spec.split(":")
         rep = json.loads(Path(modes).read_text())
         d = json.loads(Path(diag).read_text())
-        pieces = [float(w) for w in Path(wall).read_text().split()]  # one per restarted piece
+        pieces = [float(w) for w in Path(wall).read_text().split()  # one per restarted piece
+                  if w.replace(".", "", 1).isdigit()]  # (time's notes of a killed piece out)
         rows.append({"n_particles": int(n), "wall_seconds": sum(pieces), "pieces": len(pieces),
                      "F_kHz": rep["F_kHz"], "H1_kHz": rep["H1_kHz"],
                      "F_ref_kHz": rep.get("F_ref_kHz"), "H1_ref_kHz": rep.get("H1_ref_kHz"),
