@@ -52,8 +52,6 @@ from stages.spacetime.mesh import tensor_parity
 FIELDS = ("gamma_xx", "gamma_xy", "gamma_xz", "gamma_yy", "gamma_yz", "gamma_zz",
           "K_xx", "K_xy", "K_xz", "K_yy", "K_yz", "K_zz")
 PARITY = tensor_parity(FIELDS)
-_I = np.array([0, 0, 0, 1, 1, 2])
-_J = np.array([0, 1, 2, 1, 2, 2])
 _SYM = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])  # (i, j) -> index of the 6 components
 
 
@@ -296,7 +294,7 @@ class Finder:
         else:
             return Horizon(False, centre, a, self.max_iter, float(np.abs(theta).max()),
                            message=f"no convergence in {self.max_iter} Newton iterations")
-        theta, on = self.theta_on(slice_, centre, a)
+        theta, _ = self.theta_on(slice_, centre, a)
         residual = float(np.abs(theta).max())
         if not residual * (gr.weight @ q[0]) / (8 * np.pi) < self.residual_tol:
             return Horizon(False, centre, a, it, residual,
