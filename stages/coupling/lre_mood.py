@@ -111,7 +111,7 @@ _PAIR = _moment_pairs(P_MAX)
 
 
 def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extrema_tol=0.01,
-                 cond_max=1e8, kernel="wendland_c2", fill_kernel=None):
+                 cond_max=1e8, kernel="wendland_c2", fill_kernel=None, radius_factor=1.0):
     """LRE + MOOD estimate of particle fields at grid points (module docstring, METHOD.md 7.2).
 
     pos (n,3), values (n,ncomp) (e.g. T_munu per particle), volume (n,) coordinate volumes
@@ -122,7 +122,9 @@ def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extr
     of the scaled moment matrix. kernel: the weight function W (stages/physics/kernels.py).
     fill_kernel: the particles' SPH kernel; if given, the estimate is multiplied by
     min(1, phi_g / FILL_FULL), phi_g = sum_b V_b W(|r_b - r_g|, h_b) the particles' volume
-    fraction (module docstring, "Surface").
+    fraction (module docstring, "Surface"). radius_factor: R_g = radius_factor 2 hbar_g, for
+    particle sets denser than their h (folded copies, stages.coupling.tmunu); the reach and
+    the fill keep the particles' own h.
 
     Returns (out (m,ncomp), order (m,) int8, counters): order is the accepted degree, -1 at
     vacuum points (out exactly 0 there). counters: "points", "vacuum", "order_0".."order_<p_max>"
@@ -142,8 +144,10 @@ def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extr
     th = h[tree.perm]
     tvol = volume[tree.perm]
     fill_kid = -1 if fill_kernel is None else kernel_id(fill_kernel)
+    if not 0.0 < radius_factor <= 1.0:
+        raise ValueError(f"radius_factor must lie in (0, 1], got {radius_factor}")
     radius, count, fill = _supports(points, tree.pos, th, tvol, node_max(tree, h), tree.start,
-                                    tree.end, tree.lo, tree.hi, fill_kid)
+                                    tree.end, tree.lo, tree.hi, fill_kid, float(radius_factor))
     out, order, flags = _fit(points, radius, count, tree.pos, values[tree.perm], tvol,
                              tree.start, tree.end, tree.lo, tree.hi, p_max, mask, tol,
                              float(cond_max), kid, _PAIR)
@@ -295,8 +299,8 @@ def _ball(x, y, z, radius2, tpos, start, end, lo, hi, stack, out, write):
 
 
 @numba.njit(parallel=True, cache=True)
-def _supports(points, tpos, th, tvol, node_hmax, start, end, lo, hi, fill_kid):
-    """R_g = 2 hbar_g (0 for vacuum), the number of particles inside R_g and the particles'
+def _supports(points, tpos, th, tvol, node_hmax, start, end, lo, hi, fill_kid, factor):
+    """R_g = factor 2 hbar_g (0 for vacuum), the number of particles inside R_g and the particles'
     volume fraction sum_b V_b W(|r_b - r_g|, h_b) (kernel fill_kid; 0 if fill_kid < 0), per
     point."""
     m = points.shape[0]
@@ -311,7 +315,7 @@ def _supports(points, tpos, th, tvol, node_hmax, start, end, lo, hi, fill_kid):
             n, h_sum, fill[g] = _reach(x, y, z, tpos, th, tvol, node_hmax, start, end, lo, hi,
                                        stack, fill_kid)
             if n > 0:
-                r = 2.0 * h_sum / n
+                r = factor * 2.0 * h_sum / n
                 radius[g] = r
                 count[g] = _ball(x, y, z, r * r, tpos, start, end, lo, hi, stack, nothing, False)
     return radius, count, fill

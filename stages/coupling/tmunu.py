@@ -103,9 +103,9 @@ def folded(layout, pos, values, volume, h):
     x_d < 0 moves to -x_d with each component times its parity, and since the two halves now
     overlay each other, every particle's volume halves (the fill volume fraction stays ~1).
     The LRE of the folded set is the symmetric average of the particles' fields. The smoothing
-    lengths stay, at 3x the LRE time (8x the particles per fit): shrunk by 2^(1/3) per axis to
-    keep the neighbour number, the overlaid copies are too irregular for the fill (tov-dynamic
-    star: mapped mass-energy 4.7 % low, against 0.85 % with h kept)."""
+    lengths stay: shrunk by 2^(1/3) per axis to keep the neighbour number, the overlaid copies
+    are too irregular for the fill (tov-dynamic star: mapped mass-energy 4.7 % low, against
+    0.85 % with h kept). The fit's ball shrinks instead (`fold_radius_factor`)."""
     pos, values = pos.copy(), values.copy()
     volume = volume.copy()
     for d, mirrored in enumerate(layout.mirrored):
@@ -116,6 +116,19 @@ def folded(layout, pos, values, volume, h):
         values[neg] *= PARITY[:, d]
         volume *= 0.5
     return pos, values, volume, h
+
+
+def fold_radius_factor(layout):
+    """The LRE fit radius of a folded set relative to 2 hbar_g: 2^(-k/3) for k mirrored axes,
+    so that the fit's ball holds as many particles as the unfolded set's (each fold doubles
+    the density). Measured on the 2000-particle collapse star folded into the octant (8x, a
+    ball of ~1000 particles at factor 1): the mapping took 3.9x less time at 0.5. On a smooth
+    field given at the particles (a Gaussian of width 1.5 times 1 + 0.3 sin x) the smaller
+    ball smooths less: median error 9e-6 against 7e-5 (r < R/2). With 1e-3 noise on every
+    particle's value it averages less: median 4.0e-4 against 1.6e-4 in the core (r < 1.5),
+    but p90 1.3e-3 against 3.9e-3 farther out (1.5 < r < 3), where the large ball's bias
+    shows."""
+    return 0.5 ** (sum(layout.mirrored) / 3.0)
 
 
 def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kernel=None,
@@ -135,8 +148,10 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     "Surface"). out: a (levels, 10, nx, ny, nz) array to fill and return (every point is
     written), instead of a new one."""
     pos, vals, vol, hh = (np.asarray(a, dtype=np.float64) for a in (pos, tmunu, volume, h))
+    factor = 1.0
     if full_set:
         pos, vals, vol, hh = folded(layout, pos, vals, vol, hh)
+        factor = fold_radius_factor(layout)
     pos, vals, vol, hh = with_mirror_images(layout, pos, vals, vol, hh)
     # every level's interior points in one LRE-MOOD call: one tree and one pass for the mesh;
     # fitted are the points that some particle reaches (the others are vacuum, exactly 0) and
@@ -152,7 +167,8 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     fit = (reached & ~covered).reshape(-1)
     fitted = np.flatnonzero(fit)
     est, _, totals = lre_mood.map_to_level(pos, vals, vol, hh, points[fitted], p_max=p_max,
-                                           positive=(0,), fill_kernel=sph_kernel)
+                                           positive=(0,), fill_kernel=sph_kernel,
+                                           radius_factor=factor)
     totals["restricted"] = int(np.count_nonzero(covered))
     skipped = len(points) - totals["restricted"] - fitted.size
     totals["points"] += skipped + totals["restricted"]

@@ -6,6 +6,7 @@ import pytest
 from stages.coupling import lre_mood
 from stages.coupling import tmunu as tm
 from stages.initial_data.tov import solve_tov
+from stages.particles.neighbours import smoothing_lengths
 from stages.physics.eos import make_eos
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.bssn_evolution import BSSNEvolution, BSSNParams
@@ -95,10 +96,12 @@ def _flat_fluid(pos, vel):
     return tm.particle_tmunu(g, vel, np.ones(m), np.full(m, 0.1), np.full(m, 0.01))
 
 
-def test_a_symmetric_full_set_folds_onto_its_octant():
+def test_a_symmetric_full_set_folds_onto_its_octant(monkeypatch):
     """Particles placed with octant symmetry: the full set folded onto an octant mesh maps
     exactly as the kept octant with its mirror images (the 8 copies coincide; parities of the
-    odd components cancel consistently), for a field with odd and even components."""
+    odd components cancel consistently), for a field with odd and even components. The fit
+    ball's shrink for folded sets is left out here: with it the two would fit different balls."""
+    monkeypatch.setattr(tm, "fold_radius_factor", lambda layout: 1.0)
     rng = np.random.default_rng(4)
     octant = np.abs(_ball(rng, 700, 3.0))
     signs = np.array([[sx, sy, sz] for sx in (1, -1) for sy in (1, -1) for sz in (1, -1)])
@@ -119,12 +122,45 @@ def test_a_symmetric_full_set_folds_onto_its_octant():
     assert np.allclose(whole[0][:, inside], kept[0][:, inside], rtol=1e-9, atol=1e-13)
 
 
+def test_the_folded_fit_ball_holds_the_unfolded_count(monkeypatch):
+    """A full random ball (100 neighbours) folded onto the octant mesh, 8 overlaid copies per
+    particle: the fit ball shrunk by 2^(-1/3) per folded axis (fold_radius_factor) holds the
+    particles an unfolded set would. On a smooth energy density (a Gaussian times
+    1 + 0.3 cos 2x) it smooths less than the unshrunk ball (measured: median error 4e-6
+    against 6e-5 in r < 1). With 1e-3 noise on every value both stay below the noise (the
+    shrunk ball averages fewer values: 1.6e-4 to 4e-4 against 2e-4, by the draw)."""
+    lay = MeshLayout(levels=1, points=12, outer=3.0, symmetry="octant")
+    assert tm.fold_radius_factor(lay) == pytest.approx(0.5)
+    rng = np.random.default_rng(6)
+    pos = _ball(rng, 8000, 3.0)
+    f = np.exp(-np.sum(pos**2, axis=1) / 1.5**2) * (1.0 + 0.3 * np.cos(2.0 * pos[:, 0]))
+    noisy = f * (1.0 + 1e-3 * rng.normal(size=len(pos)))
+    vol = np.full(len(pos), 4.0 / 3.0 * np.pi * 27.0 / len(pos))
+    h = smoothing_lengths(pos, 100)
+    gh = lay.ghost
+    x, y, z = (c[gh:-gh, gh:-gh, gh:-gh] for c in np.broadcast_arrays(*lay.coordinates(0)))
+    r = np.sqrt(x * x + y * y + z * z)
+    truth = np.exp(-r**2 / 1.5**2) * (1.0 + 0.3 * np.cos(2.0 * x))
+
+    def error(values):
+        T = _flat_fluid(pos, np.zeros_like(pos))
+        T[:, 0] = values  # at rest in flat space T_tt is the energy density n (1 + u)
+        grid, _ = tm.map_to_mesh(lay, pos, T, vol, h, full_set=True)
+        return np.median((np.abs(grid[0, 0, gh:-gh, gh:-gh, gh:-gh] - truth) / truth)[r < 1.0])
+
+    shrunk, shrunk_noisy = error(f), error(noisy)
+    monkeypatch.setattr(tm, "fold_radius_factor", lambda layout: 1.0)
+    whole, whole_noisy = error(f), error(noisy)
+    assert shrunk < 0.2 * whole
+    assert max(shrunk_noisy, whole_noisy) < 0.6e-3
+
+
 def test_a_uniformly_moving_star_gives_the_mirrored_mesh_no_current():
     """A ball moving as a whole along x is not mirror symmetric; its symmetric part, all a
     mirrored metric can hold, is at rest: folded, T_tx averages to ~0 over the octant (measured
-    -2 % of the current; point values scatter by 18 %, a fit to two interleaved halves of
-    opposite sign), while the energy density stays that of the fluid. Unfolded (the kept
-    octant's particles only) the mesh would see the full current."""
+    -9 % of the current, -2 % with the unshrunk ball; point values scatter by 37 %, a fit to
+    two interleaved halves of opposite sign), while the energy density stays that of the
+    fluid. Unfolded (the kept octant's particles only) the mesh would see the full current."""
     rng = np.random.default_rng(5)
     pos = _ball(rng, 6000, 3.0)
     vel = np.zeros_like(pos)
@@ -139,7 +175,7 @@ def test_a_uniformly_moving_star_gives_the_mirrored_mesh_no_current():
     t_tt = grid[0, 0, gh:-gh, gh:-gh, gh:-gh][inside]
     t_tx = grid[0, 1, gh:-gh, gh:-gh, gh:-gh][inside]
     assert np.allclose(t_tt, T[0, 0], rtol=1e-10)  # every particle has the same T_tt
-    assert abs(np.mean(t_tx)) < 0.05 * abs(T[0, 1])
+    assert abs(np.mean(t_tx)) < 0.15 * abs(T[0, 1])  # 35 points: 0.37 / sqrt(35) = 6 %
 
 
 def test_the_metric_rate_does_not_read_the_sources_at_ghost_points():
