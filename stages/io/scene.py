@@ -124,6 +124,13 @@ SCHEMA = {
                        check=_gt(0)),
         "dissipation": Key("float", 0.2, "Kreiss-Oliger strength eps (SPHINCS_BSSN: 0.2)",
                            check=_ge(0)),
+        "dissipation_low_lapse": Key("float", 0.0, "Kreiss-Oliger strength approached where "
+                                     "the lapse is small, through a Fermi step (SPHINCS_BSSN "
+                                     "template: 1.0); 0: off, eps everywhere", check=_ge(0)),
+        "dissipation_lapse": Key("float", 0.1, "lapse at the middle of that step",
+                                 check=Check(lambda v: 0 < v < 1, "in (0, 1)")),
+        "dissipation_width": Key("float", 1.0, "width of the step in units of "
+                                 "dissipation_lapse", check=_gt(0)),
         "slicing": Key("str", "1+log", "lapse condition d_t alpha = -f alpha^n K: 1+log (f = 2, "
                        "n = 1), harmonic (f = 1, n = 2) or geodesic (alpha fixed)",
                        choices=("1+log", "harmonic", "geodesic")),
@@ -525,7 +532,10 @@ def check_scene(path, overrides=()):
         shift = (f"Gamma driver (C = {b['shift_gamma_coeff']:g}, eta = {b['eta']:g})"
                  if b["shift"] == "gamma-driver" else "zero shift")
         lines.append(f"bssn: {b['fd_order']}th-order differences, {b['integrator']} at courant "
-                     f"{b['courant']:g}, Kreiss-Oliger {b['dissipation']:g}, {b['slicing']} "
+                     f"{b['courant']:g}, Kreiss-Oliger {b['dissipation']:g}"
+                     + (f" (-> {b['dissipation_low_lapse']:g} below lapse "
+                        f"{b['dissipation_lapse']:g})" if b["dissipation_low_lapse"] else "")
+                     + f", {b['slicing']} "
                      f"slicing, {shift}, {b['boundary']} boundary"
                      + (", subcycled in time" if b["subcycling"] else ""))
     if "vacuum" in scene:

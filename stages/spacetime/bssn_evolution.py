@@ -70,6 +70,7 @@ class BSSNParams:
     advect_shift: bool = False
     boundary: str = "radiative"
     subcycling: bool = False  # Berger-Oliger: each level at its own dt_l = courant dx_l
+    ko_lapse: tuple | None = None  # (eps_max, threshold, width) of bssn_rhs.lapse_dissipation
 
     @property
     def max_speed(self):
@@ -158,7 +159,7 @@ class BSSNEvolution:
                      harmonic_f=p.harmonic_f, harmonic_n=p.harmonic_n,
                      shift_gamma_coeff=p.shift_gamma_coeff, advect_lapse=p.advect_lapse,
                      advect_shift=p.advect_shift, ghost=self.layout.ghost,
-                     workspace=self.workspace)
+                     workspace=self.workspace, ko_lapse=p.ko_lapse)
         if level == 0 and p.boundary == "radiative":
             radiative_rhs(y, out, self.layout, self.speed)
 

@@ -49,7 +49,8 @@ x-planes at a time (so scratch stays bounded on big levels):
   pass 1b _second_derivatives: second derivatives of W, gt_ij, alpha, beta^i;
   pass 2 _geometry: gt^ij, Gt^k_ij, Gd^i, W^2 R_ij;
   pass 3 _evolution: the right-hand sides;
-  pass 4 fd.add_dissipation: Kreiss-Oliger, eps_ko sum_a Q_a u added to every variable.
+  pass 4 fd.add_dissipation: Kreiss-Oliger, eps_ko sum_a Q_a u added to every variable;
+         with `ko_lapse` the strength rises where the lapse is small (`lapse_dissipation`).
 The stencil passes call the fd helpers with the axes spelt out as constants: the offsets then
 fold and the innermost loop vectorises (a loop over the axis made them about 10x slower).
 Ghost points of `out` are never written: filling them is the caller's job (boundaries,
@@ -513,13 +514,30 @@ def _prepare(u, dx, fd_order, ghost, sources, workspace):
     return u, ws, inv_dx, src, matter
 
 
+def lapse_dissipation(alpha, eps, eps_max, threshold, width):
+    """The Kreiss-Oliger strength at each point, raised from eps towards eps_max where the
+    lapse alpha falls below `threshold`, through the Fermi step
+
+        eps(alpha) = eps + (eps_max - eps) / (1 + exp((alpha - threshold) / (width threshold))).
+
+    SPHINCS_BSSN's template carries eps_diss_max = 1, lapse_threshold = 0.1, fermi_width = 1
+    (METHOD.md 5.6, switched off there); the form and the width in units of the threshold are
+    our reading (an absolute width of 1 would be no step on alpha in [0, 1]). With those
+    values eps is 0.2 + 0.8 (0.73, 0.5, 0.12, 2e-4) at alpha = 0, 0.1, 0.3, 1: the inside of
+    a collapse, where the slice's steep gradients form, is damped; the star and the wave
+    zone keep eps."""
+    x = np.clip((alpha - threshold) / (width * threshold), -700.0, 700.0)
+    return eps + (eps_max - eps) / (1.0 + np.exp(x))
+
+
 def rhs(u, dx, fd_order=4, eta=1.0, eps_ko=0.0, sources=None, out=None, *, harmonic_f=2.0,
         harmonic_n=1.0, shift_gamma_coeff=0.75, advect_lapse=False, advect_shift=False,
-        ghost=GHOST, workspace=None):
+        ghost=GHOST, workspace=None, ko_lapse=None):
     """d_t u (NVAR, nx, ny, nz) of a BSSN level array u on its interior points (at least
     `ghost` from each face), with the ghosts of u already filled. dx is the spacing (a number or
     one per axis); sources (NSOURCE, ...) or None for vacuum. Defaults are SPHINCS_BSSN's gauge:
     1+log, Gamma driver with C = 3/4; eps_ko = 0.2 and fd_order = 6 are its template values.
+    ko_lapse: None, or (eps_max, threshold, width) of lapse_dissipation.
     A new `out` has zero ghosts; a given one keeps its ghost values."""
     u, ws, inv_dx, src, matter = _prepare(u, dx, fd_order, ghost, sources, workspace)
     if out is None:
@@ -533,7 +551,10 @@ def rhs(u, dx, fd_order=4, eta=1.0, eps_ko=0.0, sources=None, out=None, *, harmo
         _evolution(u, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.adv, ws.geo, src, matter,
                    float(harmonic_f), float(harmonic_n), float(shift_gamma_coeff), float(eta),
                    bool(advect_lapse), bool(advect_shift), out)
-    if eps_ko:
+    if ko_lapse is not None:
+        field = lapse_dissipation(u[ALPHA], float(eps_ko), *ko_lapse)
+        fd.add_dissipation(u, out, float(eps_ko), inv_dx, fd_order, ws.lo, ws.hi, field)
+    elif eps_ko:
         fd.add_dissipation(u, out, float(eps_ko), inv_dx, fd_order, ws.lo, ws.hi)
     return out
 

@@ -149,33 +149,43 @@ def ko(u, v, i, j, k, a, order):
 
 
 @numba.njit(cache=True, parallel=True)
-def _add_dissipation(u, out, eps, inv_dx, order, lo, hi):
+def _add_dissipation(u, out, eps, field, inv_dx, order, lo, hi):
     for i in prange(lo[0], hi[0]):
         for v in range(u.shape[0]):  # one variable at a time: the stencils stream
             for j in range(lo[1], hi[1]):
                 if order == 4:  # the order a constant in the row loop: the offsets fold
-                    _ko_row(u, out, eps, inv_dx, v, i, j, hi[2] - MAX_REACH, 4)
+                    _ko_row(u, out, eps, field, inv_dx, v, i, j, hi[2] - MAX_REACH, 4)
                 else:
-                    _ko_row(u, out, eps, inv_dx, v, i, j, hi[2] - MAX_REACH, 6)
+                    _ko_row(u, out, eps, field, inv_dx, v, i, j, hi[2] - MAX_REACH, 6)
 
 
 @numba.njit(cache=True, inline="always")
-def _ko_row(u, out, eps, inv_dx, v, i, j, n, order):
+def _ko_row(u, out, eps, field, inv_dx, v, i, j, n, order):
+    per_point = field.shape[0] > 1  # loop-invariant: the row loop is unswitched
     for kk in range(n):
         k = MAX_REACH + kk
+        e = field[i, j, k] if per_point else eps
         # axes as constants, not a loop: the offsets fold and the k loop vectorises
-        out[v, i, j, k] += eps * (ko(u, v, i, j, k, 0, order) * inv_dx[0]
-                                  + ko(u, v, i, j, k, 1, order) * inv_dx[1]
-                                  + ko(u, v, i, j, k, 2, order) * inv_dx[2])
+        out[v, i, j, k] += e * (ko(u, v, i, j, k, 0, order) * inv_dx[0]
+                                + ko(u, v, i, j, k, 1, order) * inv_dx[1]
+                                + ko(u, v, i, j, k, 2, order) * inv_dx[2])
 
 
-def add_dissipation(u, out, eps, inv_dx, order, lo, hi):
+_NO_FIELD = np.zeros((1, 1, 1))
+
+
+def add_dissipation(u, out, eps, inv_dx, order, lo, hi, field=None):
     """out[v] += eps sum_a Q_a u[v] / dx_a for every variable on the points lo <= idx < hi
-    (McLachlan adds eps_diss * Q to every evolved variable's RHS, METHOD.md 5.3). The rows
-    along z start at MAX_REACH (lo[2] == MAX_REACH)."""
+    (McLachlan adds eps_diss * Q to every evolved variable's RHS, METHOD.md 5.3); with
+    `field` (nx, ny, nz), eps = field at each point instead. The rows along z start at
+    MAX_REACH (lo[2] == MAX_REACH)."""
     if lo[2] != MAX_REACH:
         raise ValueError(f"the interior along z must start at index {MAX_REACH}, not {lo[2]}")
-    _add_dissipation(u, out, eps, inv_dx, order, lo, hi)
+    if field is None:
+        field = _NO_FIELD
+    elif field.shape != u.shape[1:]:
+        raise ValueError(f"the dissipation field must have shape {u.shape[1:]}, not {field.shape}")
+    _add_dissipation(u, out, float(eps), field, inv_dx, order, lo, hi)
 
 
 # operator codes of `stencil`

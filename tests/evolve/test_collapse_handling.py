@@ -11,6 +11,7 @@ from sphincs_cli import analyze, evolve
 from stages.evolve.con2prim import prim_to_cons_metric
 from stages.evolve.coupled_driver import CoupledRun
 from stages.evolve.sr_system import State
+from stages.evolve.vacuum_driver import bssn_params
 from stages.io.grid_file import read_grid
 from stages.io.particle_file import read_particles
 from stages.io.scene import load_scene
@@ -151,10 +152,23 @@ def test_a_run_ends_when_too_few_would_be_left_for_sph(star, tmp_path):
 @pytest.mark.parametrize("override, words", [
     ("collapse.removal_lapse=1.2", "collapse.removal_lapse must be in (0, 1)"),
     ("collapse.horizon_fraction=-0.1", "collapse.horizon_fraction must be in [0, 1)"),
+    ("bssn.dissipation_lapse=1.5", "bssn.dissipation_lapse must be in (0, 1)"),
+    ("bssn.dissipation_width=0", "bssn.dissipation_width must be > 0"),
 ])
 def test_bad_collapse_tables_are_refused(override, words):
     r = CliRunner().invoke(evolve.main, [SCENE, override, "--check-config"])
     assert r.exit_code == 2 and words in r.output
+
+
+def test_the_lapse_dependent_dissipation_reaches_the_bssn_evolution():
+    """Off by default (eps everywhere); bssn.dissipation_low_lapse switches the Fermi step on
+    with the scene's threshold and width, and the run's summary says so."""
+    assert bssn_params(load_scene(SCENE)).ko_lapse is None
+    on = load_scene(SCENE, ["bssn.dissipation_low_lapse=1.0", "bssn.dissipation_lapse=0.2"])
+    assert bssn_params(on).ko_lapse == (1.0, 0.2, 1.0)
+    r = CliRunner().invoke(evolve.main, [SCENE, "bssn.dissipation_low_lapse=1.0",
+                                         "--check-config"])
+    assert r.exit_code == 0 and "(-> 1 below lapse 0.1)" in r.output
 
 
 def test_a_vacuum_scene_refuses_a_collapse_table():

@@ -603,3 +603,26 @@ def test_kreiss_oliger(order):
     diff = br.rhs(u, dx, order, eps_ko=eps) - br.rhs(u, dx, order, eps_ko=0.0)
     np.testing.assert_allclose(interior(diff), -3 * eps / dx * 1e-8 * interior(nyq)[None]
                                * np.ones((bv.NVAR, 1, 1, 1)), rtol=1e-6)
+
+
+@pytest.mark.parametrize("order", [4, 6])
+def test_lapse_dependent_dissipation_follows_the_fermi_step(order):
+    """With ko_lapse the Kreiss-Oliger strength at each point is the Fermi step of the lapse
+    there: on a lapse ramp from 0 to 1 (which Q annihilates) plus Nyquist noise, the
+    dissipation part of the RHS is -3 eps(alpha) / dx times the noise, with eps = 0.2 far out
+    (alpha = 1), 0.6 at the threshold, and 0.2 + 0.8 / (1 + e^-1) at alpha = 0."""
+    dx = 0.1
+    x, y, z = np.broadcast_arrays(*coords((30, 10, 10), (dx,) * 3, (0.0, 0.0, 0.0)))
+    i, j, k = np.indices(x.shape)
+    nyq = (-1.0) ** (i + j + k)
+    u = bv.flat(x.shape) + 1e-8 * nyq
+    alpha = (x - x.min()) / (x.max() - x.min())
+    u[bv.ALPHA] = alpha + 1e-8 * nyq
+    eps, eps_max, threshold, width = 0.2, 1.0, 0.1, 1.0
+    diff = (br.rhs(u, dx, order, eps_ko=eps, ko_lapse=(eps_max, threshold, width))
+            - br.rhs(u, dx, order, eps_ko=0.0))
+    expected = eps + (eps_max - eps) / (1.0 + np.exp((alpha - threshold) / (width * threshold)))
+    np.testing.assert_allclose(interior(diff), -3 * interior(expected)[None] / dx * 1e-8
+                               * interior(nyq)[None] * np.ones((bv.NVAR, 1, 1, 1)), rtol=1e-5)
+    field = br.lapse_dissipation(np.array([0.0, 0.1, 1.0]), eps, eps_max, threshold, width)
+    np.testing.assert_allclose(field, [0.2 + 0.8 / (1 + np.exp(-1)), 0.6, 0.2 + 0.8 / (1 + np.exp(9))])
