@@ -49,7 +49,7 @@ def bssn_params(scene):
                       shift_gamma_coeff=b["shift_gamma_coeff"] if b["shift"] == "gamma-driver"
                       else 0.0, eta=b["eta"], advect_lapse=b["advect_lapse"],
                       advect_shift=b["advect_shift"], boundary=b["boundary"],
-                      subcycling=b["subcycling"],
+                      subcycling=b["subcycling"], eta_radius=b["eta_radius"],
                       ko_lapse=(b["dissipation_low_lapse"], b["dissipation_lapse"],
                                 b["dissipation_width"]) if b["dissipation_low_lapse"] else None)
 

@@ -140,6 +140,9 @@ SCHEMA = {
         "shift_gamma_coeff": Key("float", 0.75, "C of the Gamma driver", check=_gt(0)),
         "eta": Key("float", 1.0, "damping of the Gamma driver, 1/Msun (1/M of a puncture)",
                    check=_ge(0)),
+        "eta_radius": Key("length", 0.0, "beyond this radius the damping falls as eta R / r "
+                          "(Schnetter 2010; what lets coarse levels subcycle); 0: eta "
+                          "everywhere", check=_ge(0)),
         "advect_lapse": Key("bool", False, "add beta^k d_k alpha to the lapse condition"),
         "advect_shift": Key("bool", False, "add beta^k d_k beta^i to the shift condition"),
         "boundary": Key("str", "radiative", "outer boundary: Sommerfeld (radiative) or a "
@@ -529,7 +532,8 @@ def check_scene(path, overrides=()):
                      f"boundary {r:.6g} ({units.code_to_km(r):.4g} km), symmetry {g['symmetry']}")
     if "bssn" in scene:
         b = scene["bssn"]
-        shift = (f"Gamma driver (C = {b['shift_gamma_coeff']:g}, eta = {b['eta']:g})"
+        shift = (f"Gamma driver (C = {b['shift_gamma_coeff']:g}, eta = {b['eta']:g}"
+                 + (f" min(1, {b['eta_radius']:g} / r)" if b["eta_radius"] else "") + ")"
                  if b["shift"] == "gamma-driver" else "zero shift")
         lines.append(f"bssn: {b['fd_order']}th-order differences, {b['integrator']} at courant "
                      f"{b['courant']:g}, Kreiss-Oliger {b['dissipation']:g}"

@@ -71,6 +71,7 @@ class BSSNParams:
     boundary: str = "radiative"
     subcycling: bool = False  # Berger-Oliger: each level at its own dt_l = courant dx_l
     ko_lapse: tuple | None = None  # (eps_max, threshold, width) of bssn_rhs.lapse_dissipation
+    eta_radius: float = 0.0  # R of eta(r) = eta min(1, R / r) (eta_profile); 0: eta everywhere
 
     @property
     def max_speed(self):
@@ -79,6 +80,31 @@ class BSSNParams:
     def stable_courant(self):
         return _IMAGINARY_REACH[self.integrator] / (
             math.sqrt(3.0) * self.max_speed * _D1_RADIUS[self.fd_order])
+
+
+def eta_profile(eta, radius, r):
+    """The Gamma driver's damping at coordinate radius r: eta min(1, R / r) for R = radius > 0
+    (Schnetter 2010, CQG 27, 167001: a damping that falls off as 1/r keeps C eta(r) dt_l the
+    same on every level of a subcycled mesh, where dt_l doubles as the level's inner radius
+    does), eta everywhere for R = 0."""
+    if radius <= 0.0:
+        return np.full_like(np.asarray(r, dtype=np.float64), eta)
+    return eta * np.minimum(1.0, radius / np.maximum(r, 1e-300))
+
+
+def _largest_damping_step(params, layout):
+    """max over the levels of a subcycled mesh of C eta(r) dt_l, r the smallest radius of the
+    points a level evolves that no finer level overwrites (the finest level's: 0), less the
+    ghost band."""
+    worst = 0.0
+    for level in range(layout.levels):
+        dt = params.courant * layout.dx(level)
+        r = 0.0
+        if level < layout.levels - 1:
+            r = max(layout.half_width(level + 1) - (layout.ghost + 1) * layout.dx(level), 0.0)
+        eta = float(eta_profile(params.eta, params.eta_radius, r))
+        worst = max(worst, params.shift_gamma_coeff * eta * dt)
+    return worst
 
 
 def check_params(params, layout):
@@ -91,14 +117,15 @@ def check_params(params, layout):
             f"bssn.courant = {params.courant:g} cannot be stable: {params.integrator} with "
             f"{params.fd_order}th-order differences and speed {params.max_speed:.3g} needs "
             f"courant < {limit:.3f} (0.25 is a safe choice)")
-    damping = params.shift_gamma_coeff * params.eta  # d_t beta^i = C (Gt^i - eta beta^i)
-    dt0 = params.courant * layout.dx(0)
-    if params.subcycling and damping * dt0 >= _REAL_REACH[params.integrator]:
+    # d_t beta^i = C (Gt^i - eta beta^i): the damping's rate times the step must lie inside
+    # the integrator's real-axis reach on every level (Schnetter 2010)
+    worst = _largest_damping_step(params, layout) if params.subcycling else 0.0
+    if worst >= _REAL_REACH[params.integrator]:
         raise UserInputError(
-            f"with bssn.subcycling level 0 steps by courant dx_0 = {dt0:.3g}, and the Gamma "
-            f"driver's damping C eta = {damping:.3g} needs a step below "
-            f"{_REAL_REACH[params.integrator] / damping:.3g} with {params.integrator}: lower "
-            f"bssn.eta, bssn.courant or grid.outer_boundary, or add a level inside")
+            f"with bssn.subcycling the Gamma driver's damping times a level's step reaches "
+            f"C eta dt = {worst:.3g}, beyond {_REAL_REACH[params.integrator]:.4g} where "
+            f"{params.integrator} is stable: set bssn.eta_radius (eta falling as 1/r beyond "
+            f"it), or lower bssn.eta, bssn.courant or grid.outer_boundary")
     if params.boundary == "periodic" and (layout.levels > 1 or layout.symmetry != "none"):
         raise UserInputError("a periodic box has one level and no symmetry; set grid.levels = 1 "
                              "and grid.symmetry = 'none', or use bssn.boundary = 'radiative'")
@@ -118,6 +145,7 @@ class BSSNEvolution:
         self.speed = speeds(params.harmonic_f)
         self._scratch = None
         self._subcycler = None
+        self._eta_excess = {}  # level -> C (eta - eta(r)) on the interior points
 
     @property
     def dt(self):
@@ -160,8 +188,24 @@ class BSSNEvolution:
                      shift_gamma_coeff=p.shift_gamma_coeff, advect_lapse=p.advect_lapse,
                      advect_shift=p.advect_shift, ghost=self.layout.ghost,
                      workspace=self.workspace, ko_lapse=p.ko_lapse)
+        if p.eta_radius > 0.0 and p.shift_gamma_coeff:
+            self._radial_damping(y, level, out)
         if level == 0 and p.boundary == "radiative":
             radiative_rhs(y, out, self.layout, self.speed)
+
+    def _radial_damping(self, y, level, out):
+        """The kernel damps the shift at C eta; with bssn.eta_radius this gives it back
+        C (eta - eta(r)) beta^i on the interior points."""
+        inner = (slice(None),) + tuple(self.layout.interior(d) for d in range(3))
+        excess = self._eta_excess.get(level)
+        if excess is None:
+            x, y_, z = self.layout.coordinates(level)
+            r = np.sqrt(x * x + y_ * y_ + z * z)
+            p = self.params
+            excess = p.shift_gamma_coeff * (p.eta - eta_profile(p.eta, p.eta_radius, r))
+            excess = np.ascontiguousarray(excess[inner[1:]])
+            self._eta_excess[level] = excess
+        out[bv.BETA:bv.BETA + 3][inner] += excess * y[bv.BETA:bv.BETA + 3][inner]
 
     def level_rate(self, y, level, out, sources=None):
         """d_t of one level y into out, its periodic and mirror ghosts filled as the state's; a

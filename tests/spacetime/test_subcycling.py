@@ -198,3 +198,44 @@ def test_a_coarse_step_the_gamma_drivers_damping_cannot_take_is_refused(integrat
         else:
             with pytest.raises(UserInputError, match="Gamma driver's damping"):
                 BSSNEvolution(layout, params)
+
+
+def test_a_damping_falling_as_one_over_r_lets_the_coarse_levels_subcycle():
+    """With eta(r) = eta min(1, R / r) (bssn.eta_radius, Schnetter 2010) C eta(r) dt_l is the
+    same on every level outside R, so a mesh whose level 0 the constant damping cannot step
+    (C eta dt0 = 1.5 times rk4's reach) is built once R lies inside level 1's edge."""
+    from stages.errors import UserInputError
+
+    params = BSSNParams(integrator="rk4", courant=0.25, eta=2.0, subcycling=True)
+    dx_limit = 2.7853 / (0.75 * 2.0 * 0.25)
+    layout = MeshLayout(levels=3, points=64, outer=1.5 * dx_limit * 32, symmetry="octant")
+    with pytest.raises(UserInputError, match="set bssn.eta_radius"):
+        BSSNEvolution(layout, params)
+    edge = layout.half_width(1) - (layout.ghost + 1) * layout.dx(0)
+    BSSNEvolution(layout, dataclasses.replace(params, eta_radius=0.5 * edge))
+
+
+def test_the_radial_damping_is_the_kernels_at_the_local_eta():
+    """The shift's rate with eta_radius is that of the constant-eta kernel with eta(r) put in
+    at each point: linear in eta, so rate(R) = rate(eta = 0) - C eta(r) beta^i exactly, and
+    nothing else changes."""
+    from stages.spacetime.bssn_evolution import eta_profile
+
+    lay = MeshLayout(levels=1, points=24, outer=6.0, symmetry="octant")
+    system, u = start("puncture", lay, dataclasses.replace(PUNCTURE, subcycling=False))
+    x, y, z = lay.coordinates(0)
+    r = np.sqrt(x * x + y * y + z * z)
+    u[0, bv.BETA] = 0.1 * x * np.exp(-r * r / 9.0)  # a shift to damp
+    u[0, bv.BETA + 2] = 0.05 * z * y / (1.0 + r * r)
+    system.fill_ghosts(u)
+    rates = {}
+    for eta, radius in ((2.0, 1.5), (0.0, 0.0), (2.0, 0.0)):
+        params = dataclasses.replace(PUNCTURE, subcycling=False, eta=eta, eta_radius=radius)
+        rates[eta, radius] = BSSNEvolution(lay, params).rhs(u, np.zeros_like(u))
+    inner = (0, slice(None)) + tuple(lay.interior(d) for d in range(3))
+    c = PUNCTURE.shift_gamma_coeff
+    expect = rates[0.0, 0.0].copy()
+    expect[0, bv.BETA:bv.BETA + 3] -= c * eta_profile(2.0, 1.5, r) * u[0, bv.BETA:bv.BETA + 3]
+    np.testing.assert_allclose(rates[2.0, 1.5][inner], expect[inner], rtol=0, atol=1e-13)
+    assert np.abs(rates[2.0, 1.5][inner] - rates[2.0, 0.0][inner]).max() > 1e-4
+    np.testing.assert_array_equal(eta_profile(2.0, 1.5, np.array([0.0, 1.5, 3.0])), [2.0, 2.0, 1.0])
