@@ -144,7 +144,10 @@ class _Timed:
                                    f"grid.outer_boundary={self.outer!r}", "grid.symmetry='bitant'",
                                    "output.diagnostics=['energy', 'baryon_number', 'con2prim', 'constraints']",
                                    f"output.diagnostics_every={DIAGNOSTICS_EVERY!r}",
-                                   *(["bssn.subcycling=true"] if subcycling else [])])
+                                   # eta falling as 1/r outside the finest level: what lets
+                                   # level 0 subcycle (README, Schnetter 2010)
+                                   *(["bssn.subcycling=true", f"bssn.eta_radius={half_width!r}"]
+                                     if subcycling else [])])
         with tempfile.TemporaryDirectory() as tmp:
             run = _superposed_run(d).from_initial(scene, particle_file, Path(tmp) / "run")
         self.run = run
