@@ -290,7 +290,7 @@ gw-teukolsky:
 # A Schwarzschild puncture on 6 levels for 200 M: it must settle to the trumpet and stay stable.
 PUNCTURE_T ?= 200
 # PUNCTURE_RUNS: unsubcycled and/or subcycled (bssn.subcycling); each replaces its own row.
-PUNCTURE_RUNS ?= unsubcycled subcycled
+PUNCTURE_RUNS ?= subcycled
 bssn-puncture:
 	@mkdir -p $(OUT)/bssn-puncture
 	for r in $(PUNCTURE_RUNS); do \
