@@ -290,13 +290,16 @@ def _num(x, fmt):
 
 def table_tov_collapse(r):
     lines = [stamp(r["machine"]), "", f"{r['problem']}.", "",
-             "| N | t_end [ms] | first horizon [ms] | M_AH (error against M_ADM) | χ_AH | "
+             "| N | t_end [ms] | first horizon [ms] | test particles from [ms] | M_AH (error "
+             "against M_ADM) | M_AH change, last 10 M | χ_AH | "
              "baryons swallowed / outside | r·max|ψ4_2m| | H_L2 max | wall [s] (pieces) | "
-             "run's commit (last piece) |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "run's commit (last piece) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for w in r["rows"]:
         err = None if w["M_AH_error"] is None else 100 * w["M_AH_error"]
         lines.append(f"| {w['n_particles']} | {w['t_end_ms']:.4f} | {_num(w['t_horizon_ms'], '.4f')} | "
-                     f"{_num(w['M_AH'], '.4f')} ({_num(err, '+.2f')} %) | {_num(w['chi_AH'], '.1e')} | "
+                     f"{_num(w.get('t_tail_ms'), '.4f')} | "
+                     f"{_num(w['M_AH'], '.4f')} ({_num(err, '+.2f')} %) | "
+                     f"{_num(w.get('M_AH_change_10M'), '+.1e')} | {_num(w['chi_AH'], '.1e')} | "
                      f"{w['swallowed']:.4f} / {w['baryon_outside']:.4f} | "
                      f"{w['psi4_l2_max_r_psi4']:.1e} | {_num(w['H_L2_max'], '.1e')} | "
                      f"{w['wall_s']:.0f} ({w['pieces']}) | {(w.get('run_commit') or '–')[:7]} |")

@@ -16,7 +16,8 @@ from machine import machine_info, wall_pieces, write_json_atomic  # noqa: E402
 KEEP = ("t_end_ms", "t_horizon_ms", "M_AH", "M_AH_error", "chi_AH", "chi_flat_AH",
         "M_christodoulou", "M_ADM", "horizon_radius", "baryon_initial", "swallowed",
         "swallowed_particles", "baryon_outside", "baryon_outside_fraction",
-        "baryon_account_error", "min_lapse_final", "H_L2_final", "H_L2_max", "run_commit")
+        "baryon_account_error", "min_lapse_final", "H_L2_final", "H_L2_max", "t_tail_ms",
+        "M_AH_change_10M", "run_commit")
 
 
 def main(out_json, *runs):

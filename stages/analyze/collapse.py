@@ -4,8 +4,10 @@ From a coupled run's directory: the star's ADM mass (star.h5), the horizon recor
 "horizons"), the swallowed account (group "swallowed" and the rows), the mesh's minimum lapse
 against time, the l = 2 content of psi4 (group "psi4"; spherical collapse radiates nothing, so
 what is there is numerical), the Hamiltonian constraint, and the baryon number still outside
-the last horizon in the final state. Physics fixes the end: M_AH -> M_ADM, chi -> 0, nothing
-left outside (REFERENCES.md, "Collapse and black holes"). Slices of the particles in
+the last horizon in the final state, when the tail of test particles began
+(stages.evolve.geodesic_particles) and how much M_AH still changed over the last 10 M.
+Physics fixes the end: M_AH -> M_ADM, chi -> 0, nothing left outside (REFERENCES.md,
+"Collapse and black holes"). Slices of the particles in
 |z| < 0.1 R_iso coloured by density, with the horizon's mean radius where one was found near
 that time, make the figure.
 """
@@ -58,8 +60,12 @@ def collapse_report(run_dir):
                 "M_AH_error": horizon["M_irr"] / tov["M"] - 1.0}
         s = horizon["series"]
         rep["horizons"] = {k: s[k] for k in ("time", "found", "M_irr", "chi", "radius_mean")}
+        rep["M_AH_change_10M"] = _settling(s, 10.0)
     else:
         rep |= {"t_horizon": None, "t_horizon_ms": None, "M_AH": None, "chi_AH": None}
+    tail = ds["geodesic_particles"].values > 0 if "geodesic_particles" in ds else np.zeros(0)
+    rep["t_tail"] = float(t[tail][0]) if tail.any() else None  # test particles from here on
+    rep["t_tail_ms"] = float(units.code_to_ms(rep["t_tail"])) if tail.any() else None
     rep["particles_live"] = len(nu)
     rep["baryon_live"] = float(nu.sum())
     rep["baryon_account_error"] = (rep["baryon_live"] + rep["swallowed"]) / nu0 - 1.0
@@ -74,6 +80,17 @@ def collapse_report(run_dir):
     if has_group(diag, "psi4"):
         rep["psi4_l2"] = _psi4_l2(read_timeseries(diag, "psi4"))
     return rep
+
+
+def _settling(series, span):
+    """M_irr of the last find less that of the last find at least `span` earlier (None when
+    the horizon is younger): how far the hole still is from its end state."""
+    t = np.array(series["time"], dtype=float)
+    found = np.array(series["found"], dtype=float) > 0.5
+    m = np.array([np.nan if v is None else v for v in series["M_irr"]], dtype=float)
+    t, m = t[found], m[found]
+    earlier = t <= t[-1] - span
+    return float(m[-1] - m[earlier][-1]) if earlier.any() else None
 
 
 def _swallowed(ds, i):
@@ -114,7 +131,9 @@ def plot_collapse(run_dir, path, n_panels=4):
         arrays, _, _, attrs = read_particles(snap, kinds=("snapshot",))
         x, rho = arrays["position"], arrays["density"]
         cut = np.abs(x[:, 2]) < 0.1 * R
-        sc = ax.scatter(x[cut, 0], x[cut, 1], c=np.log10(rho[cut]), s=4, cmap="viridis")
+        fluid = cut & (rho > 0.0)  # the tail's test particles carry no density: black
+        sc = ax.scatter(x[fluid, 0], x[fluid, 1], c=np.log10(rho[fluid]), s=4, cmap="viridis")
+        ax.scatter(x[cut & ~fluid, 0], x[cut & ~fluid, 1], s=4, color="black")
         t = float(attrs["time"])
         if hz is not None:
             near = (np.abs(hz["time"].values - t) <= 2.0) & (hz["found"].values > 0.5)
@@ -126,8 +145,10 @@ def plot_collapse(run_dir, path, n_panels=4):
         ax.set_ylim(-1.2 * R, 1.2 * R)
         ax.set_title(f"t = {t:.1f} M = {units.code_to_ms(t):.3f} ms, {len(x)} particles", fontsize=8)
         ax.set_xlabel("x [M_sun]")
-        fig.colorbar(sc, ax=ax, label="log10 rho", shrink=0.8)
+        if fluid.any():
+            fig.colorbar(sc, ax=ax, label="log10 rho", shrink=0.8)
     axes[0][0].set_ylabel("y [M_sun]")
-    fig.suptitle(f"{run.name}: |z| < 0.1 R_iso, horizon (red) where found")
+    fig.suptitle(f"{run.name}: |z| < 0.1 R_iso, horizon (red) where found, test particles of "
+                 f"the tail black")
     fig.tight_layout()
     save_figure(fig, path)

@@ -153,7 +153,7 @@ def map_to_level(pos, values, volume, h, points, p_max=4, *, positive=(0,), extr
                              float(cond_max), kid, _PAIR)
     if fill_kernel is not None:
         out *= np.minimum(fill / FILL_FULL, 1.0)[:, None]
-    return out, order, _counters(order, flags, p_max)
+    return out, order, counters(order, flags, p_max)
 
 
 def map_to_mesh(layout, level, pos, values, volume, h, **options):
@@ -231,7 +231,7 @@ def _checked_tolerance(extrema_tol):
     return tol
 
 
-def _counters(order, flags, p_max):
+def counters(order, flags, p_max):
     counters = {"points": int(order.size), "vacuum": int(np.count_nonzero(order < 0))}
     for p in range(p_max + 1):
         counters[f"order_{p}"] = int(np.count_nonzero(order == p))

@@ -131,6 +131,17 @@ def fold_radius_factor(layout):
     return 0.5 ** (sum(layout.mirrored) / 3.0)
 
 
+def vacuum_counts(layout, p_max=4):
+    """The counters map_to_mesh reports for a mesh without matter (a collapse's tail): every
+    point covered by a finer level restricted, every other one vacuum."""
+    totals = lre_mood.counters(np.empty(0, np.int64), np.empty(0, np.int64), p_max)
+    covered = covered_points(layout)
+    totals["restricted"] = int(np.count_nonzero(covered))
+    totals["points"] = int(covered.size)
+    totals["vacuum"] = totals["points"] - totals["restricted"]
+    return totals
+
+
 def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kernel=None,
                 out=None):
     """(levels, 10, nx, ny, nz) T_munu on every level and the summed MOOD counters.

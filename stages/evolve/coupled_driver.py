@@ -25,19 +25,25 @@ every level at the particles' time, and the rows between take the subcycled leve
 continuous extensions. Rows then add levels_subcycled, the number of such levels.
 
 A collapse (issue 18): with a [collapse] table, the particles deep inside a black hole leave
-the state at the start of a step for the swallowed account (stages.evolve.removal), and the
-run ends when fewer than one SPH neighbourhood would be left; collapse.add_level_below adds
-finer levels as the mesh's minimum lapse falls (_add_level_if_due). Particles beyond the mesh
-move in the monopole metric (GRHydro.metric_at) and are left out of T_munu.
+the state at the start of a step for the swallowed account (stages.evolve.removal). When
+fewer than one SPH neighbourhood would be left, the tail begins: the particles inside the
+last horizon found leave too, and those outside go on as test particles on geodesics
+(stages.evolve.geodesic_particles) until the hole takes them, while the metric evolves in
+vacuum to the end of the run, so that the horizon settles; rows then count them as
+geodesic_particles, and a restart recognises the tail by its particle count. Without a
+horizon found the run ends there instead. collapse.add_level_below adds finer levels as the
+mesh's minimum lapse falls (_add_level_if_due). Particles beyond the mesh move in the
+monopole metric (GRHydro.metric_at) and are left out of T_munu.
 """
 
 import time
 
 import numpy as np
 
-from stages.coupling.tmunu import map_to_mesh, mesh_sources, particle_tmunu
+from stages.coupling.tmunu import map_to_mesh, mesh_sources, particle_tmunu, vacuum_counts
 from stages.errors import SimulationError, UserInputError
 from stages.evolve.driver import Run
+from stages.evolve.geodesic_particles import GeodesicParticles, hand_over
 from stages.evolve.removal import SwallowedAccount
 from stages.evolve.run_common import HorizonRecord, Psi4Record, RowSchedule
 from stages.evolve.vacuum_driver import bssn_params
@@ -89,6 +95,8 @@ class CoupledRun(Run):
             for record in (self.psi4, self.horizons, self.swallowed):
                 if record is not None:
                     record.restore(self.out / "diagnostics.nc", state.t)
+            if self.swallowed is not None and len(state.nu) < self.params.n_nb + 2:
+                self._begin_tail()  # only the tail has fewer than one neighbourhood
         # rows (and psi4) every output.diagnostics_every of time; con2prim_floored counts the
         # floored evaluations since the last row
         self.schedule = RowSchedule(scene["output"]["diagnostics_every"])
@@ -127,10 +135,15 @@ class CoupledRun(Run):
         mapped into the stage's source buffer, then turned into the sources in place (on the
         levels that step with the particles; at stage 0 on all)."""
         t0 = time.perf_counter()
-        T = particle_tmunu(ev.metric.g, ev.v, ev.n, ev.u, ev.p)
-        T[ev.metric.level < 0] = 0.0  # off the mesh: in the monopole, sourcing nothing
-        grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, full_set=True,
-                                   sph_kernel=self.params.kernel, out=self._source_buffer(stage))
+        if self.in_tail:  # test particles source nothing: vacuum
+            grid, counts = self._source_buffer(stage), vacuum_counts(self.layout)
+            grid.fill(0.0)
+        else:
+            T = particle_tmunu(ev.metric.g, ev.v, ev.n, ev.u, ev.p)
+            T[ev.metric.level < 0] = 0.0  # off the mesh: in the monopole, sourcing nothing
+            grid, counts = map_to_mesh(self.layout, s.x, T, s.nu / ev.N, ev.h, full_set=True,
+                                       sph_kernel=self.params.kernel,
+                                       out=self._source_buffer(stage))
         for k, c in counts.items():
             self.mapping[k] = self.mapping.get(k, 0) + c
         self._counts = counts
@@ -213,7 +226,7 @@ class CoupledRun(Run):
     def _partition(self, s, ev, t):
         """`first`: the coarsest level that must step with the particles. Only levels that
         have reached t may change side: a subcycled level inside its step stays subcycled."""
-        extent = float(np.max(np.max(np.abs(s.x), axis=1) + 2.0 * ev.h))
+        extent = float(np.max(np.max(np.abs(s.x), axis=1) + 2.0 * ev.h)) if len(s.x) else 0.0
         courant = self.bssn.params.courant
         level = 0
         while level < self.layout.levels - 1:
@@ -287,6 +300,43 @@ class CoupledRun(Run):
             self._mask_used = radius
         return self.weights
 
+    # --- the tail of a collapse (module doc) ----------------------------------------------
+    @property
+    def in_tail(self):
+        return isinstance(self.system, GeodesicParticles)
+
+    def _begin_tail(self):
+        self.system = GeodesicParticles(self.eos, self.params, self.spacetime,
+                                        self.system.exterior_mass)
+
+    def _remove_swallowed(self, s, ev0):
+        """(state, its stage-0 evaluation) after the removals due at the start of a step;
+        the tail begins when fewer than one neighbourhood would be left (module doc)."""
+        horizon = self._last_horizon()
+        lapse = ev0.metric.g[:, 0]
+        # a test particle leaves as it crosses the horizon; the fluid deeper inside
+        doomed = self.swallowed.doomed(s, lapse, horizon, 1.0 if self.in_tail else None)
+        left = int(np.count_nonzero(~doomed))
+        if not self.in_tail and np.any(doomed) and left < self.params.n_nb + 2:
+            if horizon is None:
+                self.ended = (f"at t = {s.t:.6g} {len(doomed) - left} of {len(doomed)} particles "
+                              f"have a lapse below collapse.removal_lapse, and the {left} left "
+                              f"are fewer than one SPH neighbourhood ({self.params.n_nb + 1}); "
+                              f"without a horizon found (a [horizons] table) they cannot go on "
+                              f"as test particles")
+                return s, ev0
+            doomed |= self.swallowed.doomed(s, lapse, horizon, 1.0)
+            keep = ~doomed
+            enthalpy = 1.0 + ev0.u[keep] + ev0.p[keep] / ev0.n[keep]
+            s = hand_over(self.swallowed.remove(s, doomed), enthalpy, ev0.metric.g[keep])
+            self._begin_tail()
+        elif np.any(doomed):
+            s = self.swallowed.remove(s, doomed)
+        else:
+            return s, ev0
+        self.state = s
+        return s, self.system.primitives(s)
+
     def _last_horizon(self):
         """The record row of the last horizon found, or None."""
         rows = self.horizons.rows if self.horizons is not None else []
@@ -319,25 +369,15 @@ class CoupledRun(Run):
         s = self.state
         ev0 = self.system.primitives(s)
         if self.swallowed is not None:  # the particles deep inside a hole leave first
-            doomed = self.swallowed.doomed(s, ev0.metric.g[:, 0], self._last_horizon())
-            left = int(np.count_nonzero(~doomed))
-            if np.any(doomed) and left < self.params.n_nb + 2:
-                # the hole has (nearly) everything: too few would be left for one SPH
-                # neighbourhood, so the run ends on the state as it stands
-                self.ended = (f"at t = {s.t:.6g} {len(doomed) - left} of {len(doomed)} particles "
-                              f"are inside the black hole (lapse below collapse.removal_lapse "
-                              f"or inside the horizon), and the {left} left are fewer than one "
-                              f"SPH neighbourhood ({self.params.n_nb + 1})")
+            s, ev0 = self._remove_swallowed(s, ev0)
+            if self.ended:
                 return ev0
-            if np.any(doomed):
-                self.state = s = self.swallowed.remove(s, doomed)
-                ev0 = self.system.primitives(s)
         self._checked_primitives(ev0, 0)
         K, s_now = self.system.steer(s, ev0, s.dt_prev)
         ev0, k0, self._sources0 = self._complete(ev0, s, K, 0, t_stop)
         counts0 = self._counts  # LRE-MOOD's orders and fallbacks at the step's first stage
         f = self.first
-        dt = min(self.hydro_dt(s, ev0), t_stop - s.t,
+        dt = min(np.inf if self.in_tail else self.hydro_dt(s, ev0), t_stop - s.t,
                  self.bssn.params.courant * self.layout.dx(self.layout.levels - 1))
         end = self._step_limit(s.t)
         lands = end - s.t <= dt * (1.0 + 1e-9)  # on the end of the subcycled levels' step
@@ -379,6 +419,7 @@ class CoupledRun(Run):
                 row["levels_subcycled"] = f
             if self.swallowed is not None:
                 row |= self.swallowed.row()
+                row["geodesic_particles"] = len(s.nu) if self.in_tail else 0
             if self.refinement is not None:
                 row["mesh_levels"] = self.layout.levels
             if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
@@ -406,6 +447,14 @@ class CoupledRun(Run):
         write_grid(self.out / "metric.nc", self.layout, bv.BSSN_FIELDS, self.u,
                    {"kind": "checkpoint", "time": s.t, "step": s.step,
                     "scene": dump_scene(self.scene)})
+
+    @classmethod
+    def from_checkpoint(cls, scene, path, outdir, progress=None):
+        run = super().from_checkpoint(scene, path, outdir, progress)
+        if run.swallowed is not None:  # rows of a run that began before the tail existed
+            for row in run.rows:
+                row.setdefault("geodesic_particles", 0)
+        return run
 
     @classmethod
     def _spacetime_at_checkpoint(cls, outdir, t):

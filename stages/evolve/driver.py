@@ -230,23 +230,26 @@ class Run:
         the Euler predictor s + dt L(s))."""
         row = {"time": s.t, "step": s.step, "dt": dt, "total_energy": float(np.sum(s.nu * s.e)),
                "baryon_number": float(np.sum(s.nu)), "con2prim_floored": floored,
-               "con2prim_failed": 0, "dissipation_mean": float(np.mean(s.K)),
-               "dissipation_max": float(np.max(s.K)), "min_density": float(np.min(ev.n)),
-               "max_density": float(np.max(ev.n)), "min_pressure": float(np.min(ev.p)),
-               "max_lorentz_factor": float(np.max(ev.gamma))}
+               "con2prim_failed": 0, "dissipation_mean": _over(np.mean, s.K),
+               "dissipation_max": _over(np.max, s.K), "min_density": _over(np.min, ev.n),
+               "max_density": _over(np.max, ev.n), "min_pressure": _over(np.min, ev.p),
+               "max_lorentz_factor": _over(np.max, ev.gamma)}
         if "momentum" in self.diagnostics:
             mom = (s.nu[:, None] * s.S).sum(axis=0)
             row |= {"momentum_x": mom[0], "momentum_y": mom[1], "momentum_z": mom[2]}
+        fluid = len(s.nu) > self.params.n_nb and np.all(ev.N > 0.0)  # not a collapse's tail
         if "central_density" in self.diagnostics:
-            row["central_density"] = central_density(s.x, s.nu, ev.N, ev.n, self.params.n_nb,
-                                                     self.params.kernel)
+            row["central_density"] = (central_density(s.x, s.nu, ev.N, ev.n, self.params.n_nb,
+                                                      self.params.kernel)
+                                      if fluid else float("nan"))
         if "surface" in self.diagnostics:
             r = np.linalg.norm(s.x, axis=1)
-            row |= {"max_radius": float(r.max()), "radius_999": float(np.quantile(r, 0.999))}
+            row |= {"max_radius": _over(np.max, r),
+                    "radius_999": float(np.quantile(r, 0.999)) if len(r) else float("nan")}
         if "quadrupole" in self.diagnostics:
             row |= quadrupole_row(s.nu, s.x, ev.v, (ev1.v - ev.v) / dt)
         if ev.metric is not None:
-            row["min_lapse"] = float(np.min(ev.metric.g[:, 0]))
+            row["min_lapse"] = _over(np.min, ev.metric.g[:, 0])
             row["particles_off_mesh"] = int(np.count_nonzero(ev.metric.level < 0))
         return row
 
@@ -264,7 +267,7 @@ class Run:
     def write_snapshot(self):
         ev = self.system.primitives(self.state)
         arrays = self.snapshot_arrays(ev)
-        if self.spacetime is not None:  # the surface detector of METHOD.md 8, for the analysis
+        if self.spacetime is not None and ev.ctx is not None:  # METHOD.md 8's surface detector
             ext, src, h, off, idx, nu = ev.ctx
             div_r = quality_indicators(ext, nu / ev.N[src], h, off, idx, self.system.kid)[3]
             arrays |= {"div_r": div_r, "surface": surface_flags(div_r)}
@@ -330,6 +333,12 @@ class Run:
                 next_ckpt += out["checkpoint_every"]
         self.wall += time.perf_counter() - t0
         return self.state
+
+
+def _over(f, a):
+    """f (np.min, np.max, np.mean) over the particles' values a; NaN, netCDF's missing value,
+    where no particle is left (a collapse's tail, once the hole has taken them all)."""
+    return float(f(a)) if len(a) else float("nan")
 
 
 def central_density(x, nu, N, n, n_nb, kernel):

@@ -35,14 +35,16 @@ class SwallowedAccount:
         self.horizon_fraction = float(table["horizon_fraction"])
         self.ids, self.times, self.nu, self.energy, self.x = [], [], [], [], []
 
-    def doomed(self, s, lapse, horizon=None):
+    def doomed(self, s, lapse, horizon=None, fraction=None):
         """Mask of the particles of state s to remove: lapse (n,) below the removal lapse, or
-        inside the horizon's criterion; horizon: a found horizon's record row or None."""
+        within `fraction` (default collapse.horizon_fraction) of the smallest coordinate
+        radius of horizon, a found horizon's record row or None."""
         mask = lapse < self.removal_lapse
-        if horizon is not None and self.horizon_fraction > 0.0:
+        fraction = self.horizon_fraction if fraction is None else fraction
+        if horizon is not None and fraction > 0.0:
             centre = np.array([horizon["centre_x"], horizon["centre_y"], horizon["centre_z"]])
             r = np.linalg.norm(s.x - centre, axis=1)
-            mask |= r < self.horizon_fraction * horizon["radius_min"]
+            mask |= r < fraction * horizon["radius_min"]
         return mask
 
     def remove(self, s, mask):

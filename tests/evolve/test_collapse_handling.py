@@ -149,6 +149,50 @@ def test_a_run_ends_when_too_few_would_be_left_for_sph(star, tmp_path):
     assert float(attrs["time"]) == 0.0 and len(arrays["id"]) == 400
 
 
+def test_the_last_particles_fall_on_as_test_particles_and_the_run_goes_on(star, tmp_path,
+                                                                         monkeypatch):
+    """The tail of a collapse: once a horizon is known (a stand-in row here, of radius the
+    97.5 % quantile of the particles' radii) and all but the outer 5 % are below the removal
+    lapse, those inside the horizon leave too and the rest go on as geodesic particles that
+    source nothing. The run reaches its end, the baryon account stays exact, the snapshot shows
+    them without density, and a restart inside the tail continues bit for bit."""
+    cut = _lapse_quantile(star, 0.95)
+    r0 = np.linalg.norm(read_star(star)["particles"]["position"], axis=1)
+    horizon = {"found": 1.0, "centre_x": 0.0, "centre_y": 0.0, "centre_z": 0.0,
+               "radius_min": float(np.quantile(r0, 0.975))}
+    monkeypatch.setattr(CoupledRun, "_last_horizon", lambda self: horizon)
+
+    def run(*args):
+        return CliRunner().invoke(evolve.main, [SCENE, *SMALL, f"collapse.removal_lapse={cut}",
+                                                *args])
+
+    r = run("--initial", str(star), "--out", str(tmp_path / "a"))
+    assert r.exit_code == 0 and "ended early" not in r.output, r.output
+    assert run("scene.t_end=0.5", "--initial", str(star), "--out",
+               str(tmp_path / "b")).exit_code == 0
+    assert run("--out", str(tmp_path / "b"), "--restart").exit_code == 0
+    (pa, _, _, attrs), (pb, _, _, _) = (read_particles(tmp_path / d / "checkpoint.h5",
+                                                       kinds=("checkpoint",)) for d in "ab")
+    assert float(attrs["time"]) == 1.0 and 0 < len(pa["id"]) < 20
+    assert np.array_equal(pa["position"], pb["position"]) and np.array_equal(pa["S"], pb["S"])
+    assert np.all(np.linalg.norm(pa["position"], axis=1) >= horizon["radius_min"])
+    ds = read_timeseries(tmp_path / "a" / "diagnostics.nc")
+    nu0 = read_star(star)["particles"]["baryon_number"].sum()
+    total = ds["baryon_number"].values + ds["swallowed_baryon_number"].values
+    assert np.allclose(total, nu0, rtol=1e-13, atol=0)
+    assert np.all(ds["geodesic_particles"].values == len(pa["id"]))
+    assert np.all(np.isfinite(ds["H_L2"].values))
+    snap, _, _, _ = read_particles(sorted((tmp_path / "a").glob("snap_*.h5"))[-1],
+                                   kinds=("snapshot",))
+    assert np.all(snap["density"] == 0.0) and np.all(snap["lorentz_factor"] >= 1.0)
+    moved = np.linalg.norm(snap["position"] - pa["position"], axis=1)
+    assert np.all(moved == 0.0)  # the last snapshot is the checkpoint's state
+    r = CliRunner().invoke(analyze.main, ["collapse", str(tmp_path / "a"), "--json", "--plot",
+                                          str(tmp_path / "slices.png")])
+    assert r.exit_code == 0, r.output
+    assert abs(json.loads(r.output)["baryon_account_error"]) < 1e-13
+
+
 @pytest.mark.parametrize("override, words", [
     ("collapse.removal_lapse=1.2", "collapse.removal_lapse must be in (0, 1)"),
     ("collapse.horizon_fraction=-0.1", "collapse.horizon_fraction must be in [0, 1)"),
