@@ -32,8 +32,9 @@ last horizon found leave too, and those outside go on as test particles on geode
 vacuum to the end of the run, so that the horizon settles; rows then count them as
 geodesic_particles, and a restart recognises the tail by its particle count. Without a
 horizon found the run ends there instead. collapse.add_level_below adds finer levels as the
-mesh's minimum lapse falls (_add_level_if_due). Particles beyond the mesh move in the
-monopole metric (GRHydro.metric_at) and are left out of T_munu.
+mesh's minimum lapse falls, until a horizon is found; collapse.drop_level_above switches an
+added level off once the horizon outgrows it (_regrid_if_due). Particles beyond the mesh move
+in the monopole metric (GRHydro.metric_at) and are left out of T_munu.
 """
 
 import time
@@ -54,7 +55,7 @@ from stages.spacetime import bssn_vars as bv
 from stages.spacetime.bssn_evolution import BSSNEvolution
 from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.fd import reach
-from stages.spacetime.refinement import add_finest_level, restrict
+from stages.spacetime.refinement import add_finest_level, drop_finest_level, restrict
 from stages.spacetime.rk import TABLEAUX, ssp_update
 from stages.spacetime.subcycling import BergerOliger
 from stages.spacetime.tov_metric import tov_bssn
@@ -280,7 +281,7 @@ class CoupledRun(Run):
         return self.clock.at(u, t, self.first, self._composite)
 
     def step(self, t_stop):
-        self._add_level_if_due()
+        self._regrid_if_due()
         u = self.u
         try:
             return self._step(t_stop, u)
@@ -343,19 +344,30 @@ class CoupledRun(Run):
         return next((r for r in reversed(rows) if r["found"]), None)
 
     # --- levels added during a collapse ---------------------------------------------------
-    def _add_level_if_due(self):
-        """A finer level when the mesh's minimum lapse falls below the next threshold of
-        collapse.add_level_below, up to grid.max_levels: refinement.add_finest_level, then
-        everything that depends on the layout is made anew (the time step follows from the
-        finest dx). Decided from the state alone, so a restart repeats it exactly."""
+    def _regrid_if_due(self):
+        """Before a horizon is found: a finer level when the mesh's minimum lapse falls below
+        the next threshold of collapse.add_level_below, up to grid.max_levels
+        (refinement.add_finest_level). After: the finest added level is switched off while the
+        last horizon's largest radius exceeds collapse.drop_level_above times its half-width
+        (refinement.drop_finest_level; the puncture and the collapse both showed the horizon's
+        area drifting when a level edge lies that close). Then everything that depends on the
+        layout is made anew (the time step follows from the finest dx). Decided from the state
+        and the horizon record alone, so a restart repeats it exactly."""
         if self.refinement is None:
             return
-        thresholds, base, most = self.refinement
+        thresholds, base, most, drop_above = self.refinement
         added = self.layout.levels - base
-        if (self.layout.levels >= most or added >= len(thresholds)
-                or bd.min_lapse(self.u, self.layout) >= thresholds[added]):
-            return
-        layout, u = add_finest_level(self.layout, self.u)
+        horizon = self._last_horizon()
+        if horizon is None:
+            if (self.layout.levels >= most or added >= len(thresholds)
+                    or bd.min_lapse(self.u, self.layout) >= thresholds[added]):
+                return
+            layout, u = add_finest_level(self.layout, self.u)
+        else:
+            finest = self.layout.half_width(self.layout.levels - 1)
+            if added == 0 or not drop_above or horizon["radius_max"] <= drop_above * finest:
+                return
+            layout, u = drop_finest_level(self.layout, self.u)
         self.layout = layout
         self.bssn = BSSNEvolution(layout, self.bssn.params)
         self.bssn.finish_substep(u)
@@ -441,9 +453,7 @@ class CoupledRun(Run):
                 **(self.horizons.groups() if self.horizons else {}),
                 **(self.swallowed.groups() if self.swallowed else {})} or None
 
-    def write_checkpoint(self, state=None):
-        super().write_checkpoint(state)
-        s = state or self.state
+    def write_checkpoint_mesh(self, s):
         write_grid(self.out / "metric.nc", self.layout, bv.BSSN_FIELDS, self.u,
                    {"kind": "checkpoint", "time": s.t, "step": s.step,
                     "scene": dump_scene(self.scene)})
@@ -470,8 +480,9 @@ class CoupledRun(Run):
 
 
 def _refinement(scene):
-    """(thresholds, base levels, most levels) of a scene that adds levels, or None. (A restart
-    with another grid.max_levels is refused before this, as a different scene.)"""
+    """(thresholds, base levels, most levels, drop fraction) of a scene that adds levels, or
+    None. (A restart with another grid.max_levels is refused before this, as a different
+    scene.)"""
     grid = scene["grid"]
     thresholds = scene.get("collapse", {}).get("add_level_below", [])
     most = grid["max_levels"] or grid["levels"]
@@ -483,4 +494,4 @@ def _refinement(scene):
     if scene["bssn"]["subcycling"]:
         raise UserInputError("collapse.add_level_below does not yet work with bssn.subcycling: "
                              "set one of them off")
-    return thresholds, grid["levels"], most
+    return thresholds, grid["levels"], most, scene["collapse"]["drop_level_above"]

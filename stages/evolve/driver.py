@@ -287,9 +287,13 @@ class Run:
         write_particles(self.out / "checkpoint.h5", "checkpoint", arrays, self.eos.to_attrs(),
                         self.box, s.t, s.step,
                         {"dt_prev": s.dt_prev, "scene": dump_scene(self.scene), **self.problem})
+        self.write_checkpoint_mesh(s)  # before the rows: the pair restarts whatever they do
         if self.rows:
             write_timeseries(self.out / "diagnostics.nc", self.rows,
                              {"scene": self.scene["scene"]["name"]}, self.timeseries_groups())
+
+    def write_checkpoint_mesh(self, state):
+        """The evolved mesh that belongs to the particle checkpoint of `state` (none here)."""
 
     def timeseries_groups(self):
         """netCDF groups that go into diagnostics.nc beside the rows (none for particles alone)."""

@@ -200,8 +200,14 @@ SCHEMA = {
                                 check=Check(lambda v: 0 <= v < 1, "in [0, 1)")),
         "add_level_below": Key("list[float]", [], "minimum lapse on the mesh below which the "
                                "k-th finer level is added (half the finest extent, the same "
-                               "points; k = 0, 1, ... up to grid.max_levels)",
+                               "points; k = 0, 1, ... up to grid.max_levels), while no "
+                               "horizon has been found",
                                check=Check(lambda v: 0 < v < 1, "in (0, 1)")),
+        "drop_level_above": Key("float", 0.5, "an added level is switched off again once the "
+                                "last horizon's largest coordinate radius exceeds this fraction "
+                                "of the level's half-width: a level edge that close to the "
+                                "horizon makes its area drift; 0: never",
+                                check=Check(lambda v: 0 <= v < 1, "in [0, 1)")),
     }, needed_when=("scene.spacetime", ("bssn",)), optional=True),
     "gw": Table("gravitational-wave extraction of a bssn scene: psi4 on coordinate spheres, "
                 "modes of spin weight -2 with every diagnostics row (GW.md C.1)", {

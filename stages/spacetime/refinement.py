@@ -236,6 +236,13 @@ def fill_periodic_ghosts(level_data, ghost, axes=(0, 1, 2)):
         level_data[tuple(lo)] = level_data[tuple(hi)]
 
 
+def drop_finest_level(layout, u):
+    """(layout, u) without the finest level: the level below already holds its restriction
+    at every covered point, so nothing is lost outside it (issue 18: the finest level of a
+    collapse, once the horizon outgrows it)."""
+    return dataclasses.replace(layout, levels=layout.levels - 1), np.ascontiguousarray(u[:-1])
+
+
 def add_finest_level(layout, u):
     """(layout, u) with one more level inside the finest: half its extent, the same points,
     every value (ghosts too) the cubic prolongation of the old finest level, as a collapse

@@ -251,3 +251,40 @@ def test_a_level_added_as_the_lapse_falls_and_a_restart_repeats_it(star, tmp_pat
     assert ua[0].levels == ub[0].levels == 3 and np.array_equal(ua[2], ub[2])
     r = run("grid.max_levels=1", "--initial", str(star), "--out", str(tmp_path / "c"))
     assert r.exit_code == 2 and "grid.max_levels (1) must be 0 or at least" in r.output
+
+
+def test_an_added_level_is_dropped_once_the_horizon_outgrows_it(star, tmp_path, monkeypatch):
+    """After the level of the test above is added, a horizon (a stand-in row from t = 1.5 on,
+    wider than collapse.drop_level_above of the new level's half-width) switches it off again:
+    the mesh goes back to two levels and its time step, no level is added while the horizon is
+    known, and a restart from before the drop ends bit for bit where the continuous run does."""
+    def last_horizon(run):
+        if run.state.t < 1.5:
+            return None
+        return {"found": 1.0, "centre_x": 0.0, "centre_y": 0.0, "centre_z": 0.0,
+                "radius_min": 0.0, "radius_max": 0.51 * run.layout.half_width(2)}
+
+    monkeypatch.setattr(CoupledRun, "_last_horizon", last_horizon)
+    base = [SCENE, *SMALL, "scene.t_end=2.5", "output.checkpoint_every=1.25",
+            "perturbation.velocity_amplitude=-0.05", "grid.max_levels=3",
+            "collapse.add_level_below=[0.6759]"]
+
+    def run(*args):
+        return CliRunner().invoke(evolve.main, [*base, *args])
+
+    assert run("--initial", str(star), "--out", str(tmp_path / "a")).exit_code == 0
+    assert run("scene.t_end=1.25", "--initial", str(star), "--out",
+               str(tmp_path / "b")).exit_code == 0
+    assert run("--out", str(tmp_path / "b"), "--restart").exit_code == 0
+    ds = read_timeseries(tmp_path / "a" / "diagnostics.nc")
+    levels, dt, t = ds["mesh_levels"].values, ds["dt"].values, ds["time"].values
+    assert list(np.unique(levels)) == [2, 3] and levels[0] == levels[-1] == 2
+    assert np.all(levels[t >= 1.5 + dt.max()] == 2)
+    assert np.all(levels[(t > 0.75 + dt.max()) & (t < 1.5)] == 3)
+    late = t >= 1.5 + dt.max()
+    assert dt[late].max() == pytest.approx(2.0 * dt[(t > 0.75 + dt.max()) & (t < 1.5)].max())
+    assert np.all(np.isfinite(ds["H_L2"].values))
+    ua, ub = (read_grid(tmp_path / d / "metric.nc") for d in "ab")
+    assert ua[0].levels == ub[0].levels == 2 and np.array_equal(ua[2], ub[2])
+    r = run("collapse.drop_level_above=1.0", "--check-config")
+    assert r.exit_code == 2 and "collapse.drop_level_above must be in [0, 1)" in r.output
