@@ -192,8 +192,8 @@ def map_to_mesh(layout, pos, tmunu, volume, h, p_max=4, full_set=False, sph_kern
     else:
         out.fill(0.0)
     _scatter(out, fitted, est, reached.shape[1:], g)
-    for level in range(layout.levels - 1, 0, -1):
-        restrict(out, layout, level)
+    for level in range(layout.levels - 1, 0, -1):  # the average: positive, and no ghosts yet
+        restrict(out, layout, level, order=2)
     for level in range(layout.levels):
         if level > 0:
             fill_fine_ghosts(out, layout, level)

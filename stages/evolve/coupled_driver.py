@@ -52,7 +52,7 @@ from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
-from stages.spacetime.bssn_evolution import BSSNEvolution
+from stages.spacetime.bssn_evolution import PARITY, BSSNEvolution
 from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.fd import reach
 from stages.spacetime.refinement import add_finest_level, drop_finest_level, restrict
@@ -409,7 +409,7 @@ class CoupledRun(Run):
         ssp_update(u[f:].reshape(-1), u2[f:].reshape(-1), k2[f:].reshape(-1), 1.0 / 3.0,
                    2.0 / 3.0, dt, u_new[f:].reshape(-1))
         for level in range(self.layout.levels - 1, f, -1):
-            restrict(u_new, self.layout, level)
+            restrict(u_new, self.layout, level, parity=PARITY)
         self.bssn.finish_substep(u_new, f, self._shell(s.t, dt, 3))
         t_new = end if lands else s.t + dt
         if f:

@@ -35,7 +35,6 @@ from stages.errors import UserInputError
 from stages.spacetime import bssn_rhs
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.boundary import radiative_rhs, speeds
-from stages.spacetime.mesh import tensor_parity
 from stages.spacetime.refinement import (
     fill_mirror_ghosts,
     fill_periodic_ghosts,
@@ -53,7 +52,7 @@ _D1_RADIUS = {4: 1.3722, 6: 1.5861}
 # reach along the negative real axis (|R(z)| <= 1 for z in [-reach, 0])
 _REAL_REACH = {"rk4": 2.7853, "ssprk3": 2.5127}
 
-PARITY = tensor_parity(bv.BSSN_FIELDS)
+PARITY = bv.BSSN_PARITY
 
 
 @dataclass(frozen=True)
@@ -239,7 +238,7 @@ class BSSNEvolution:
                         lambda y, s, out: self.rhs(y, out, sources),
                         lambda y, s: self.finish_substep(y), (k,) * 4, stage, acc)
         for level in range(self.layout.levels - 1, 0, -1):
-            restrict(new, self.layout, level)
+            restrict(new, self.layout, level, parity=PARITY)
         self.finish_substep(new)
         return new
 

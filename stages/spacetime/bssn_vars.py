@@ -31,10 +31,13 @@ import numba
 import numpy as np
 from numba import prange
 
+from stages.spacetime.mesh import tensor_parity
+
 BSSN_FIELDS = ("W", "gt_xx", "gt_xy", "gt_xz", "gt_yy", "gt_yz", "gt_zz", "K",
                "At_xx", "At_xy", "At_xz", "At_yy", "At_yz", "At_zz", "Gt_x", "Gt_y", "Gt_z",
                "alpha", "beta_x", "beta_y", "beta_z")
 NVAR = len(BSSN_FIELDS)
+BSSN_PARITY = tensor_parity(BSSN_FIELDS)  # (NVAR, 3) signs under the mirror planes
 # offsets of each group in a level array
 W, GT, K, AT, GAM, ALPHA, BETA = 0, 1, 7, 8, 14, 17, 18
 

@@ -157,37 +157,72 @@ def parent_box(layout, level):
     return np.array([col[np.arange(3), 0], col[np.arange(3), n - 1] + 4], dtype=np.int64)
 
 
-def restrict(data, layout, level):
+# cubic Lagrange weights at the midpoint of fine points 1 and 2 of four (centred), and of
+# points 2 and 3 (the last pair before an edge) or 0 and 1 (the first): 4th order either way
+_CENTRED = np.array([-1.0, 9.0, 9.0, -1.0]) / 16.0
+_LAST = np.array([1.0, -5.0, 15.0, 5.0]) / 16.0
+_FIRST = _LAST[::-1].copy()
+
+
+def restrict(data, layout, level, order=4, parity=None):
     """Coarse points of level - 1 whose 2^3 children lie in the interior of `level` take the
-    children's average."""
+    fine level's value at their centre. Order 4: the tensor product of cubic interpolations
+    along each axis from four fine points (centred where they are interior or mirror images,
+    one-sided at the level's outer edge, whose ghosts are not yet filled after a step; the
+    mirror ghosts are filled here first, with `parity` (nvar, 3)), exact for tricubic fields.
+    Order 2: the children's average, exact for trilinear fields and positive for positive
+    ones (the matter sources). The average capped the metric's nested-mesh convergence at
+    second order, and near a black hole it made the horizon's area drift: M_irr of the
+    bssn-puncture mesh fell by 1.1e-2 in 60 M, and stays within 3e-5 from 24 M to 60 M with
+    the cubic (README, Horizons)."""
     g = layout.ghost
     m = [(layout.shape[d] - 2 * g) // 2 for d in range(3)]
-    # the first interior fine cell's parent in coarse index space
+    if order == 4 and any(layout.mirrored):
+        if parity is None:
+            raise ValueError("a 4th-order restriction on a mirrored mesh needs the parity")
+        fill_mirror_ghosts(data[level], layout, parity)
+    if order not in (2, 4):
+        raise ValueError(f"restriction order must be 2 or 4, not {order}")
+    base = np.empty((3, max(m)), np.int64)
+    weights = np.zeros((3, max(m), order))
     start = np.empty(3, np.int64)
     for d in range(3):
         xf0 = layout.axis(level, d)[g]
         xc = layout.axis(level - 1, d)
         start[d] = int(np.argmin(np.abs(xc - (xf0 + 0.5 * layout.dx(level)))))
-    _restrict(data[level], data[level - 1], g, start, np.array(m, np.int64))
+        i = np.arange(m[d])
+        if order == 2:  # the two children
+            base[d, : m[d]], weights[d, : m[d]] = g + 2 * i, 0.5
+        else:
+            base[d, : m[d]], weights[d, : m[d]] = g + 2 * i - 1, _CENTRED
+            weights[d, m[d] - 1], base[d, m[d] - 1] = _LAST, g + 2 * m[d] - 4
+            if not layout.mirrored[d]:
+                weights[d, 0], base[d, 0] = _FIRST, g
+    _restrict(data[level], data[level - 1], start, np.array(m, np.int64), base, weights)
 
 
 @numba.njit(cache=True, parallel=True)
-def _restrict(fine, coarse, g, start, m):
-    """coarse[:, start + (i, j, k)] = the mean of fine[:, g + 2 (i, j, k) + {0, 1}^3]."""
+def _restrict(fine, coarse, start, m, base, w):
+    """coarse[:, start + (i, j, k)] = sum over a, b, c < taps of w[0, i, a] w[1, j, b]
+    w[2, k, c] fine[:, base[0, i] + a, base[1, j] + b, base[2, k] + c]."""
     nv = fine.shape[0]
+    taps = w.shape[2]
     for task in prange(nv * m[0]):
         v = task // m[0]
         i = task - v * m[0]
-        fi = g + 2 * i
+        fi = base[0, i]
         for j in range(m[1]):
-            fj = g + 2 * j
+            fj = base[1, j]
             for k in range(m[2]):
-                fk = g + 2 * k
-                lo = (fine[v, fi, fj, fk] + fine[v, fi, fj, fk + 1]) + (
-                    fine[v, fi, fj + 1, fk] + fine[v, fi, fj + 1, fk + 1])
-                hi = (fine[v, fi + 1, fj, fk] + fine[v, fi + 1, fj, fk + 1]) + (
-                    fine[v, fi + 1, fj + 1, fk] + fine[v, fi + 1, fj + 1, fk + 1])
-                coarse[v, start[0] + i, start[1] + j, start[2] + k] = 0.125 * (lo + hi)
+                fk = base[2, k]
+                acc = 0.0
+                for a in range(taps):
+                    for b in range(taps):
+                        row = 0.0
+                        for c in range(taps):
+                            row += w[2, k, c] * fine[v, fi + a, fj + b, fk + c]
+                        acc += w[0, i, a] * w[1, j, b] * row
+                coarse[v, start[0] + i, start[1] + j, start[2] + k] = acc
 
 
 def fill_mirror_ghosts(level_data, layout, parity):

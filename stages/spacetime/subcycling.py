@@ -193,7 +193,7 @@ class BergerOliger:
         for level in range(finest - 1, -1, -1):
             if not (self.synced(level, now) and self.clock[level] >= now - 1e-12 * max(1.0, now)):
                 break
-            restrict(u, self.system.layout, level + 1)
+            restrict(u, self.system.layout, level + 1, parity=bv.BSSN_PARITY)
             self._finish(u[level], level, self.t0[level], self.dt[level], self.tableau.stages)
 
     def shell(self, level, t, dt, row):
@@ -231,7 +231,7 @@ class BergerOliger:
                          self.dt[level] * b, out[level].reshape(-1))
                 bv.enforce_constraints(out[level])
             if level + 1 < len(out):
-                restrict(out, self.system.layout, level + 1)
+                restrict(out, self.system.layout, level + 1, parity=bv.BSSN_PARITY)
         for level in range(min(upto, len(out))):
             self.system.fill_level_ghosts(out[level], level, out[level - 1] if level else None)
         return out

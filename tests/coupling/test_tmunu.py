@@ -221,7 +221,7 @@ def test_only_reached_uncovered_points_are_fitted_and_covered_ones_restricted():
     np.testing.assert_array_equal(got[~covered], est[~covered])
     for level in (2, 1):  # the covered points are the children's average
         want = grid.copy()
-        restrict(want, lay, level)
+        restrict(want, lay, level, order=2)
         np.testing.assert_array_equal(want[level - 1], grid[level - 1])
     assert np.abs(got[covered]).max() > 0.5  # the ball is in the covered part too
     fitted = ~covered & (order >= 0)

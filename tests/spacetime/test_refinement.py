@@ -54,17 +54,46 @@ def test_prolongation_converges_at_fourth_order():
     assert np.all(order > 3.7), order
 
 
-def test_restriction_is_exact_for_trilinear_fields_and_touches_only_covered_points():
-    L = MeshLayout(levels=2, points=16, outer=8.0)
-    data = sample(L, lambda x, y, z: 1 + x + 2 * y - z + 0.5 * x * y * z)
+@pytest.mark.parametrize("order, symmetry, field", [
+    (2, "none", lambda x, y, z: 1 + x + 2 * y - z + 0.5 * x * y * z),
+    (4, "none", lambda x, y, z: 1 + x**3 - 2 * y**2 * z + 0.3 * x * y**3 * z**2 + z**3),
+    (4, "octant", lambda x, y, z: 1 + x**2 - 2 * y**2 * z**2 + 0.3 * x**2 * y**2 * z**2),
+])
+def test_restriction_is_exact_for_its_polynomials_and_touches_only_covered_points(
+        order, symmetry, field):
+    """Order 2 (the average) is exact for trilinear fields, order 4 (cubic interpolation,
+    with the mirror images at a symmetry plane and one-sided at the outer edge) for tricubic
+    ones; the fine ghosts it reads are garbage here, so it must not read the outer ones."""
+    L = MeshLayout(levels=2, points=16, outer=8.0, symmetry=symmetry)
+    data = sample(L, field)
     exact = data[0].copy()
+    g = L.ghost
+    interior = data[1, :, g:-g, g:-g, g:-g].copy()
+    data[1] = np.nan
+    data[1, :, g:-g, g:-g, g:-g] = interior
     data[0] += 7.0  # restriction must overwrite the covered points with the exact values
-    restrict(data, L, 1)
-    x, y, z = L.coordinates(0)
+    restrict(data, L, 1, order=order, parity=np.ones((1, 3)))
+    inner = (slice(g, -g),) * 3  # the coarse level's interior (its mirror ghosts are not)
+    x, y, z = (c[inner] for c in np.broadcast_arrays(*L.coordinates(0)))
     R = L.half_width(1)
     covered = (np.abs(x) < R) & (np.abs(y) < R) & (np.abs(z) < R)
-    np.testing.assert_allclose(data[0, 0][covered], exact[0][covered], atol=1e-12)
-    np.testing.assert_allclose(data[0, 0][~covered], exact[0][~covered] + 7.0, atol=1e-12)
+    got, want = data[0, 0][inner], exact[0][inner]
+    np.testing.assert_allclose(got[covered], want[covered], atol=1e-11, rtol=1e-13)
+    np.testing.assert_allclose(got[~covered], want[~covered] + 7.0, atol=1e-12)
+
+
+def test_restriction_converges_at_its_order():
+    """On a smooth field the error at the covered points falls as dx^2 and dx^4."""
+    for order in (2, 4):
+        errs = []
+        for points in (16, 32, 64):
+            L = MeshLayout(levels=2, points=points, outer=8.0)
+            data = sample(L, lambda x, y, z: np.sin(0.7 * x) * np.cos(0.5 * y + 0.3 * z))
+            exact = data[0].copy()
+            restrict(data, L, 1, order=order, parity=np.ones((1, 3)))
+            errs.append(np.max(np.abs(data[0] - exact)))
+        measured = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+        assert np.all(np.abs(measured - order) < 0.3), (order, measured)
 
 
 def test_mirror_ghosts_carry_the_parity():

@@ -138,13 +138,13 @@ def teukolsky_runs():
 
 
 def test_teukolsky_wave_converges_across_subcycled_levels(teukolsky_runs):
-    """The error against the linearised solution falls at the mesh's order, which the 2^3
-    average of the restriction caps at 2 with or without subcycling (measured 2.52, and 3.5
-    with a 4th-order restriction), and subcycling adds nothing to it at leading order:
-    measured 0.0642 / 0.0231 subcycled against 0.0644 / 0.0232."""
+    """The error against the linearised solution falls at nearly the mesh's order with the
+    cubic restriction (measured 3.51; the 2^3 average capped it at 2.52), and subcycling
+    adds nothing to it at leading order: measured 0.0466 / 0.0112 subcycled against
+    0.0469 / 0.0112."""
     sub = [teukolsky_runs[True, n][0] for n in (16, 24)]
     order = np.log(sub[0] / sub[1]) / np.log(24 / 16)
-    assert order > 1.8, sub
+    assert order > 3.2, sub
     for n in (16, 24):
         assert teukolsky_runs[True, n][0] < 1.05 * teukolsky_runs[False, n][0]
 
