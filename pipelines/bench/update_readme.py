@@ -150,18 +150,26 @@ def table_bssn_robust(r):
     return "\n".join(lines)
 
 
+def _irr(x):
+    if "M_irr_final" not in x:
+        return "–"
+    return (f"{x['M_irr_initial']:.5f} / {x['M_irr_final']:.5f}, "
+            f"{x['M_irr_max_deviation_settled']:.1e}")
+
+
 def table_bssn_puncture(r):
     rows = r.get("rows", [{"label": "unsubcycled", **r}])
     lines = ["| run | machine, date | t [M] | stable | min lapse (final) | H_L2 (r > 2 M) at 0 / end | "
-             "H_L2(t) / H_L2(t/2) | ADM mass at 0 / end | wall [s] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "H_L2(t) / H_L2(t/2) | ADM mass at 0 / end | M_irr at 0 / end, max \\|M_irr − M\\| "
+             "after 20 M | wall [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for x in rows:
         m = x["machine"]
         lines.append(f"| {x['label']} | {m['cpu']}, {m['numba_threads']} threads, {m['date']} | "
                      f"{x['t_final_M']:.1f} | {'yes' if x['stable'] else 'no'} | "
                      f"{x['min_lapse']:.4f} | {x['H_L2_initial']:.2e} / {x['H_L2_final']:.2e} | "
                      f"{x['late_growth']:.3f} | {x['adm_mass_initial']:.4f} / "
-                     f"{x['adm_mass_final']:.4f} | {x['wall_s']:.0f} |")
+                     f"{x['adm_mass_final']:.4f} | {_irr(x)} | {x['wall_s']:.0f} |")
     return "\n".join(["Rows measured on different machines compare in physics, not in wall time.",
                       "", *lines])
 

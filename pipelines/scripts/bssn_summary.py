@@ -3,7 +3,8 @@
   wave     RESULT CONSTRAINTS_JSON QUANTITY WALL...  {"convergence_order": ..} of QUANTITY
   robust   RESULT CONSTRAINTS_JSON...                {"hamiltonian_growth": ..} (largest over the
                                                       production-gauge runs; the others listed)
-  puncture RESULT CONSTRAINTS_JSON WALL [LABEL]      {"t_final_M", "stable", "min_lapse"}
+  puncture RESULT CONSTRAINTS_JSON WALL [LABEL]      {"t_final_M", "stable", "min_lapse"}, and
+                                                      the horizon's M_irr from the run's record
 
 CONSTRAINTS_JSON are outputs of `sphincs-analyze constraints --json`; WALL files hold the wall
 time in seconds of each run (GNU time -f %e), in the order of the runs.
@@ -12,6 +13,8 @@ time in seconds of each run (GNU time -f %e), in the order of the runs.
 import json
 import sys
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 from machine import machine_info, write_json_atomic  # noqa: E402
@@ -61,10 +64,32 @@ def puncture(result, constraints, wall, label="unsubcycled"):
     if Path(result).exists():
         old = _load(result)
         rows = old.get("rows", [{"label": "unsubcycled", **old}])
-    row = {"label": label, "machine": machine_info(), "wall_s": _wall(wall), **r, **out}
+    row = {"label": label, "machine": machine_info(), "wall_s": _wall(wall), **r, **out,
+           **_horizon_mass(r["run"])}
     rows = [x for x in rows if x["label"] != label] + [row]
     write_json_atomic(result, {"rows": sorted(rows, key=lambda x: x["label"] != "unsubcycled")})
     return out
+
+
+SETTLED = 20.0  # M: the gauge pulse has left the horizon (the puncture scene's first 20 M)
+
+
+def _horizon_mass(run):
+    """M_irr of the run's horizon record: at t = 0, at the last find, and its largest
+    deviation from the puncture's mass (M = 1) once the gauge has settled; {} without one."""
+    from stages.analyze.horizons import horizons_report
+    from stages.errors import UserInputError
+
+    try:
+        s = horizons_report(run)["series"]
+    except UserInputError:
+        return {}
+    t, m = np.array(s["time"]), np.array(s["M_irr"])
+    ok = np.array(s["found"]) > 0.5
+    late = ok & (t >= SETTLED)
+    return {"M_irr_initial": float(m[ok][0]), "M_irr_final": float(m[ok][-1]),
+            "M_irr_max_deviation_settled": float(np.max(np.abs(m[late] - 1.0))),
+            "horizon_finds": int(ok.sum()), "horizon_failures": int((~ok).sum())}
 
 
 if __name__ == "__main__":
