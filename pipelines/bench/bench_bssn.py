@@ -1,6 +1,6 @@
 """Benchmark of the BSSN evolution: nanoseconds per grid point per right-hand-side evaluation
 and per RK4 step on one 64^3 level (interior points; 4 ghosts), with 1 and 2 numba threads,
-split into the passes of the RHS; the time per step of the bssn-puncture scene's nested mesh;
+split into the passes of the RHS; the time per step of a puncture on 6 nested levels of 32^3;
 the cold and cached compile times (fresh processes, an empty and then a warm numba cache);
 the memory per grid point of the evolution's arrays. Medians of 5 repeats; ends with one JSON
 object on stdout.
@@ -107,7 +107,8 @@ def measure_threads(fd_order, threads):
 
 
 def puncture_step():
-    """Seconds per RK4 step of the bssn-puncture scene's mesh (6 levels of 32^3, octant)."""
+    """Seconds per RK4 step of a puncture mesh of 6 levels of 32^3, octant (the bssn-puncture
+    scene had it until it went to 48^3 for the horizon; the figures stay comparable)."""
     lay = MeshLayout(levels=6, points=32, outer=96.0, symmetry="octant")
     system = BSSNEvolution(lay, BSSNParams(**GAUGE))
     u = vd.initial_bssn("puncture", PUNCTURE, lay, 4)

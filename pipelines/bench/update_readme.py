@@ -190,7 +190,7 @@ def table_bench_bssn(r):
     lines += ["", f"Compile (fresh process to the first step): {s['compile_cold_s']:.1f} s with an "
               f"empty numba cache, {s['compile_cached_s']:.1f} s cached. Memory: "
               f"{s['bytes_per_point']:.0f} bytes per grid point (state, three RK buffers, "
-              "scratch). The bssn-puncture mesh (6 levels of 32^3, octant): "
+              "scratch). A puncture mesh of 6 levels of 32^3, octant: "
               f"{p['seconds_per_step']:.3f} s per RK4 step."]
     return "\n".join(lines)
 

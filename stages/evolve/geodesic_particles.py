@@ -1,9 +1,10 @@
 """The last particles of a collapse: test particles on geodesics of the evolving metric.
 
 When a black hole has swallowed all but a few particles, fewer than one SPH neighbourhood is
-left and the fluid equations cannot be evaluated any more. What is left is a thin, cold
-remnant falling through the horizon (in the tov-collapse scene 0.2 % of the baryons, at
-densities 1e-3 of the initial centre's), whose pressure does little against the hole's pull.
+left and the fluid equations cannot be evaluated any more. What is left is a thin remnant
+falling through the horizon at a fifth of the speed of light (in the tov-collapse scene at
+2000 particles: 28 particles, 1.5 % of the baryons, all swallowed within 5 M), whose pressure
+does little against the hole's pull.
 So it goes on as dust that sources nothing: each particle follows the timelike geodesic of
 the mesh metric (the monopole beyond the mesh, as for the fluid) until the hole takes it
 (stages.evolve.removal). The metric then evolves in vacuum, so the horizon can settle.
