@@ -112,9 +112,27 @@ def _psi4_l2(ds):
     return {"radius": radii.tolist(), "max_r_psi4": peak}
 
 
+def _panels(snaps, hz, n_panels):
+    """The snapshots to show: evenly spaced, or, once a horizon was found, the first, the one
+    nearest the first find, the last that still holds particles and the last."""
+    even = [snaps[i] for i in np.unique(np.linspace(0, len(snaps) - 1, n_panels).astype(int))]
+    if hz is None or not (hz["found"].values > 0.5).any() or n_panels != 4:
+        return even
+    t_first = float(hz["time"].values[hz["found"].values > 0.5][0])
+    times, counts = [], []
+    for snap in snaps:
+        arrays, _, _, attrs = read_particles(snap, kinds=("snapshot",))
+        times.append(float(attrs["time"]))
+        counts.append(len(arrays["position"]))
+    held = [i for i, c in enumerate(counts) if c > 0]
+    near = int(np.argmin(np.abs(np.array(times) - t_first)))
+    picks = sorted({0, near, held[-1] if held else 0, len(snaps) - 1})
+    return [snaps[i] for i in picks]
+
+
 def plot_collapse(run_dir, path, n_panels=4):
-    """Particles in |z| < 0.1 R_iso at n_panels snapshot times, coloured by log10 density,
-    with the horizon's mean coordinate radius drawn where one was found within 2 M."""
+    """Particles in |z| < 0.1 R_iso at n_panels snapshot times (_panels), coloured by log10
+    density, with the horizon's mean coordinate radius drawn where one was found within 2 M."""
     from stages.analyze.plots import plt
     from stages.io.figures import save_figure
 
@@ -122,10 +140,10 @@ def plot_collapse(run_dir, path, n_panels=4):
     snaps = sorted(run.glob("snap_*.h5"))
     if not snaps:
         raise UserInputError(f"{run_dir} holds no snapshots")
-    picks = [snaps[i] for i in np.unique(np.linspace(0, len(snaps) - 1, n_panels).astype(int))]
     R = read_star(run / "star.h5")["tov"]["R_iso"]
     diag = run / "diagnostics.nc"
     hz = read_timeseries(diag, "horizons") if has_group(diag, "horizons") else None
+    picks = _panels(snaps, hz, n_panels)
     fig, axes = plt.subplots(1, len(picks), figsize=(3.6 * len(picks), 3.6), squeeze=False)
     for ax, snap in zip(axes[0], picks, strict=True):
         arrays, _, _, attrs = read_particles(snap, kinds=("snapshot",))
