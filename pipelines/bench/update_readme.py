@@ -165,7 +165,9 @@ def table_bssn_puncture(r):
              "|---|---|---|---|---|---|---|---|---|---|"]
     for x in rows:
         m = x["machine"]
-        lines.append(f"| {x['label']} | {m['cpu']}, {m['numba_threads']} threads, {m['date']} | "
+        commit = f", {m['commit']}" if "commit" in m else ""
+        lines.append(f"| {x['label']} | {m['cpu']}, {m['numba_threads']} threads, {m['date']}"
+                     f"{commit} | "
                      f"{x['t_final_M']:.1f} | {'yes' if x['stable'] else 'no'} | "
                      f"{x['min_lapse']:.4f} | {x['H_L2_initial']:.2e} / {x['H_L2_final']:.2e} | "
                      f"{x['late_growth']:.3f} | {x['adm_mass_initial']:.4f} / "

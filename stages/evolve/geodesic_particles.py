@@ -53,8 +53,6 @@ class GeodesicParticles(GRHydro):
     """The particle system of a collapse's tail (module doc): the GRHydro interface, without
     neighbours, pressure or sources of T_munu."""
 
-    sources_matter = False
-
     def primitives(self, state):
         pm = self.metric_at(state.x)
         v, W = dust_velocity(pm.g, state.S)

@@ -22,6 +22,9 @@ from stages.spacetime.monopole import isotropic_schwarzschild
 SCENE = "pipelines/scenes/tov-dynamic.toml"
 SMALL = ["grid.points_per_level=16", "hydro.neighbours=40", "scene.t_end=1.0",
          "output.snapshot_every=1.0", "output.checkpoint_every=0.5"]
+# an inward push whose falling central lapse adds a third level below 0.6759
+PUSHED = ["perturbation.velocity_amplitude=-0.05", "grid.max_levels=3",
+          "collapse.add_level_below=[0.6759]"]
 
 
 def test_monopole_is_the_star_exterior_and_its_own_gradient(star):
@@ -92,22 +95,22 @@ def _lapse_quantile(star, q):
     return float(np.quantile(run.system.primitives(run.state).metric.g[:, 0], q))
 
 
+def _whole_and_in_two(args, star, tmp_path, split):
+    """The scene with `args` run into tmp_path/a in one piece, and into tmp_path/b to
+    t = split and then restarted to its end; every piece must end well."""
+    for extra, out in (([], "a"), ([f"scene.t_end={split}"], "b"), (["--restart"], "b")):
+        start = extra if extra == ["--restart"] else [*extra, "--initial", str(star)]
+        r = CliRunner().invoke(evolve.main, [*args, *start, "--out", str(tmp_path / out)])
+        assert r.exit_code == 0 and "ended early" not in r.output, r.output
+
+
 def test_removed_particles_keep_the_baryon_account_across_a_restart(star, tmp_path):
     """With collapse.removal_lapse above the lapse of the star's central tenth, those
     particles leave at the first step: the live sum of nu plus the swallowed account stays the
     initial sum to round-off, the account names them (group "swallowed"), and a restart
     restores it and continues the run bit for bit."""
     cut = _lapse_quantile(star, 0.1)
-
-    def run(*args):
-        return CliRunner().invoke(evolve.main, [SCENE, *SMALL, f"collapse.removal_lapse={cut}",
-                                                *args])
-
-    assert run("--initial", str(star), "--out", str(tmp_path / "a")).exit_code == 0
-    assert run("scene.t_end=0.5", "--initial", str(star), "--out",
-               str(tmp_path / "b")).exit_code == 0
-    r = run("--out", str(tmp_path / "b"), "--restart")
-    assert r.exit_code == 0, r.output
+    _whole_and_in_two([SCENE, *SMALL, f"collapse.removal_lapse={cut}"], star, tmp_path, 0.5)
     nu0 = read_star(star)["particles"]["baryon_number"]
     (pa, _, _, _), (pb, _, _, _) = (read_particles(tmp_path / d / "checkpoint.h5",
                                                    kinds=("checkpoint",)) for d in "ab")
@@ -161,16 +164,7 @@ def test_the_last_particles_fall_on_as_test_particles_and_the_run_goes_on(star, 
     horizon = {"found": 1.0, "centre_x": 0.0, "centre_y": 0.0, "centre_z": 0.0,
                "radius_min": float(np.quantile(r0, 0.975))}
     monkeypatch.setattr(CoupledRun, "_last_horizon", lambda self: horizon)
-
-    def run(*args):
-        return CliRunner().invoke(evolve.main, [SCENE, *SMALL, f"collapse.removal_lapse={cut}",
-                                                *args])
-
-    r = run("--initial", str(star), "--out", str(tmp_path / "a"))
-    assert r.exit_code == 0 and "ended early" not in r.output, r.output
-    assert run("scene.t_end=0.5", "--initial", str(star), "--out",
-               str(tmp_path / "b")).exit_code == 0
-    assert run("--out", str(tmp_path / "b"), "--restart").exit_code == 0
+    _whole_and_in_two([SCENE, *SMALL, f"collapse.removal_lapse={cut}"], star, tmp_path, 0.5)
     (pa, _, _, attrs), (pb, _, _, _) = (read_particles(tmp_path / d / "checkpoint.h5",
                                                        kinds=("checkpoint",)) for d in "ab")
     assert float(attrs["time"]) == 1.0 and 0 < len(pa["id"]) < 20
@@ -226,18 +220,8 @@ def test_a_level_added_as_the_lapse_falls_and_a_restart_repeats_it(star, tmp_pat
     third level is added (half the finest extent, filled by prolongation) and the time step
     halves. A restart from a checkpoint written before the addition repeats it and ends bit
     for bit where the continuous run does."""
-    base = [SCENE, *SMALL, "scene.t_end=2.0", "output.checkpoint_every=0.75",
-            "perturbation.velocity_amplitude=-0.05", "grid.max_levels=3",
-            "collapse.add_level_below=[0.6759]"]
-
-    def run(*args):
-        return CliRunner().invoke(evolve.main, [*base, *args])
-
-    assert run("--initial", str(star), "--out", str(tmp_path / "a")).exit_code == 0
-    assert run("scene.t_end=0.75", "--initial", str(star), "--out",
-               str(tmp_path / "b")).exit_code == 0
-    r = run("--out", str(tmp_path / "b"), "--restart")
-    assert r.exit_code == 0, r.output
+    base = [SCENE, *SMALL, "scene.t_end=2.0", "output.checkpoint_every=0.75", *PUSHED]
+    _whole_and_in_two(base, star, tmp_path, 0.75)
     ds = read_timeseries(tmp_path / "a" / "diagnostics.nc")
     levels, dt = ds["mesh_levels"].values, ds["dt"].values
     added = int(np.argmax(levels == 3))
@@ -249,7 +233,8 @@ def test_a_level_added_as_the_lapse_falls_and_a_restart_repeats_it(star, tmp_pat
     assert np.array_equal(pa["S"], pb["S"])
     ua, ub = (read_grid(tmp_path / d / "metric.nc") for d in "ab")
     assert ua[0].levels == ub[0].levels == 3 and np.array_equal(ua[2], ub[2])
-    r = run("grid.max_levels=1", "--initial", str(star), "--out", str(tmp_path / "c"))
+    r = CliRunner().invoke(evolve.main, [*base, "grid.max_levels=1", "--initial", str(star),
+                                         "--out", str(tmp_path / "c")])
     assert r.exit_code == 2 and "grid.max_levels (1) must be 0 or at least" in r.output
 
 
@@ -265,17 +250,8 @@ def test_an_added_level_is_dropped_once_the_horizon_outgrows_it(star, tmp_path, 
                 "radius_min": 0.0, "radius_max": 0.51 * run.layout.half_width(2)}
 
     monkeypatch.setattr(CoupledRun, "_last_horizon", last_horizon)
-    base = [SCENE, *SMALL, "scene.t_end=2.5", "output.checkpoint_every=1.25",
-            "perturbation.velocity_amplitude=-0.05", "grid.max_levels=3",
-            "collapse.add_level_below=[0.6759]"]
-
-    def run(*args):
-        return CliRunner().invoke(evolve.main, [*base, *args])
-
-    assert run("--initial", str(star), "--out", str(tmp_path / "a")).exit_code == 0
-    assert run("scene.t_end=1.25", "--initial", str(star), "--out",
-               str(tmp_path / "b")).exit_code == 0
-    assert run("--out", str(tmp_path / "b"), "--restart").exit_code == 0
+    base = [SCENE, *SMALL, "scene.t_end=2.5", "output.checkpoint_every=1.25", *PUSHED]
+    _whole_and_in_two(base, star, tmp_path, 1.25)
     ds = read_timeseries(tmp_path / "a" / "diagnostics.nc")
     levels, dt, t = ds["mesh_levels"].values, ds["dt"].values, ds["time"].values
     assert list(np.unique(levels)) == [2, 3] and levels[0] == levels[-1] == 2
@@ -286,5 +262,6 @@ def test_an_added_level_is_dropped_once_the_horizon_outgrows_it(star, tmp_path, 
     assert np.all(np.isfinite(ds["H_L2"].values))
     ua, ub = (read_grid(tmp_path / d / "metric.nc") for d in "ab")
     assert ua[0].levels == ub[0].levels == 2 and np.array_equal(ua[2], ub[2])
-    r = run("collapse.drop_level_above=1.0", "--check-config")
+    r = CliRunner().invoke(evolve.main, [*base, "collapse.drop_level_above=1.0",
+                                         "--check-config"])
     assert r.exit_code == 2 and "collapse.drop_level_above must be in [0, 1)" in r.output
