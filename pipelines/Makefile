@@ -8,7 +8,7 @@ export PATH := $(BIN):$(PATH)
 .PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
 	tov-cowling cowling-stress bench-cowling bench-coupled \
 	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn bench-bns gw-teukolsky \
-	bns-lorene-reference tov-dynamic tov-dynamic-subcycled tov-unstable tov-collapse tov-migration
+	bns-lorene-reference tov-dynamic tov-dynamic-subcycled apm-transient tov-unstable tov-collapse tov-migration
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
 # 1e5 APM particles on it, the SLy mass-radius sequence, the special-relativistic shock
@@ -220,6 +220,25 @@ tov-dynamic:
 tov-dynamic-subcycled:
 	$(MAKE) tov-dynamic DYN_NAME=tov-dynamic-subcycled DYN_RES=4000:48 \
 	  DYN_EXTRA="grid.levels=3 grid.outer_boundary=80.0 bssn.subcycling=true"
+
+# The first transient against the APM's start (issue 21): the tov-dynamic star at 4000
+# particles over APT_T, its particles from the stretched lattice kept as it is (one APM
+# iteration: what the code kept before the APM converged), from the stretched lattice relaxed
+# by the APM (the default) and from a jittered uniform lattice relaxed by it; the central
+# density's swing over the first 0.5 ms of each, into results/apm-transient.json.
+APT_T ?= 0.5 ms
+APT_DIR = $(OUT)/apm-transient
+APT_RUNS := unrelaxed:--apm-iterations=1 stretched:--apm-start=stretched random:--apm-start=random
+apm-transient:
+	@mkdir -p $(APT_DIR)
+	for r in $(APT_RUNS); do l=$${r%%:*}; a=$${r#*:}; \
+	  sphincs-id tov $(STAR) --particles 4000 --neighbours 100 $$a -o $(APT_DIR)/star_$$l.h5 && \
+	  rm -f $(APT_DIR)/wall_$$l.txt && /usr/bin/env time -f %e -o $(APT_DIR)/wall_$$l.txt \
+	    sphincs-evolve scenes/tov-dynamic.toml --initial $(APT_DIR)/star_$$l.h5 --force \
+	      --out $(APT_DIR)/run_$$l scene.t_end="$(APT_T)" || exit 1; \
+	done
+	python scripts/apm_transient.py results/apm-transient.json \
+	  $(foreach r,$(APT_RUNS),$(firstword $(subst :, ,$(r))):$(APT_DIR)/star_$(firstword $(subst :, ,$(r))).h5:$(APT_DIR)/run_$(firstword $(subst :, ,$(r))):$(APT_DIR)/wall_$(firstword $(subst :, ,$(r))).txt)
 
 # Collapse of the unstable star (issue 18): scenes/tov-collapse.toml at two resolutions
 # (particles:points per level), each run to its end (every particle swallowed, or

@@ -27,6 +27,11 @@ def particle_options(fn):
                      help="neighbours inside each particle's support 2h (default: 300 for C6)."),
         click.option("--apm-iterations", type=int, default=apm.APMSettings.max_iterations,
                      show_default=True, help="largest number of APM iterations."),
+        click.option("--apm-start", type=click.Choice(apm.STARTS), default="stretched",
+                     show_default=True,
+                     help="where the APM starts: the FCC lattice stretched to the star's "
+                          "enclosed baryon number, the uniform lattice cut to the star, or that "
+                          "lattice jittered by 0.3 of its spacing."),
         click.option("--equatorial-symmetry", is_flag=True,
                      help="mirror the z > 0 particles to z < 0, as SPHINCS_ID does."),
         click.option("--seed", type=int, default=0, show_default=True,
@@ -37,9 +42,9 @@ def particle_options(fn):
     return fn
 
 
-def _settings(kernel, neighbours, apm_iterations, equatorial_symmetry, seed):
+def _settings(kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry, seed):
     return apm.APMSettings(kernel=kernel, neighbours=neighbours, max_iterations=apm_iterations,
-                           equatorial=equatorial_symmetry, seed=seed)
+                           start=apm_start, equatorial=equatorial_symmetry, seed=seed)
 
 
 def _particle_record(star, n, settings):
@@ -47,7 +52,7 @@ def _particle_record(star, n, settings):
     progress = Progress("APM iteration")
     particles, history, attrs = apm.build_particles(
         star, n, settings, lambda i, tot, med, p90: progress(
-            i, tot, f"interior density error (equal nu): median {med:.2e}, p90 {p90:.2e}"))
+            i, tot, f"interior error against the smoothed target (equal nu): median {med:.2e}, p90 {p90:.2e}"))
     progress.done()
     record = star.record()
     record["particles"] = particles
@@ -71,7 +76,7 @@ def _particle_record(star, n, settings):
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
 @guarded
 def tov_cmd(eos_name, K, gamma, gamma_th, log10_p1, gammas, rho_c, mass, steps, n_particles,
-            kernel, neighbours, apm_iterations, equatorial_symmetry, seed, output, as_json):
+            kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry, seed, output, as_json):
     """Solve the TOV equations for one star and (with -o) write its star file.
 
     Prints M, M_b (baryon rest mass), areal radius R, isotropic radius R_iso and compactness;
@@ -82,7 +87,7 @@ def tov_cmd(eos_name, K, gamma, gamma_th, log10_p1, gammas, rho_c, mass, steps, 
     eos = eos_from_options(eos_name, K, gamma, gamma_th, log10_p1, gammas)
     if (rho_c is None) == (mass is None):
         raise UserInputError("give exactly one of --rho-c and --mass")
-    settings = _settings(kernel, neighbours, apm_iterations, equatorial_symmetry, seed)
+    settings = _settings(kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry, seed)
     if n_particles is not None:
         apm.check_request(n_particles, settings)
         if not output:
@@ -121,10 +126,10 @@ def tov_cmd(eos_name, K, gamma, gamma_th, log10_p1, gammas, rho_c, mass, steps, 
               help="write the star file with particles (HDF5) here.")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object.")
 @guarded
-def particles_cmd(star_file, n_particles, kernel, neighbours, apm_iterations, equatorial_symmetry,
+def particles_cmd(star_file, n_particles, kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry,
                   seed, output, as_json):
     """Place APM particles on the TOV star of an existing star file."""
-    settings = _settings(kernel, neighbours, apm_iterations, equatorial_symmetry, seed)
+    settings = _settings(kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry, seed)
     apm.check_request(n_particles, settings)
     star = tov.TOVStar.from_record(read_star(star_file))
     record, attrs = _particle_record(star, n_particles, settings)
@@ -346,7 +351,7 @@ def _bns_particles(resu, workdir, fig, n, settings, path, grid_path):
 @guarded
 def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, separation,
             irrotational, resolution, workdir, levels, points, outer, symmetry, check, n_particles,
-            kernel, neighbours, apm_iterations, equatorial_symmetry, seed, output, as_json):
+            kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry, seed, output, as_json):
     """Binary neutron stars from LORENE (Gourgoulhon et al. 2001, PRD 63, 064029) on the mesh.
 
     Either imports --lorene resu.d, or writes LORENE's Bin_star parameter files for a
@@ -382,7 +387,7 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
         grid_path = grid_path.with_suffix(".nc")
     output = str(grid_path)
     if n_particles is not None:
-        settings = _settings(kernel, neighbours, apm_iterations, equatorial_symmetry, seed)
+        settings = _settings(kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry, seed)
         particle_path = grid_path.with_suffix(".h5")
     if resu is None:
         if eos_name.lower() != "polytrope":

@@ -31,14 +31,35 @@ def table_bench_tov(r):
 
 def table_bench_apm(r):
     lines = [stamp(r["machine"]), "",
-             f"Star {r['star']}, kernel {r['kernel']}, {r['neighbours']} neighbours.", "",
-             "| N | APM wall [s] | iterations (kept) | equal-nu start: median / p90 | final interior median / p90 / p99 | enclosed baryon error |",
-             "|---|---|---|---|---|---|"]
+             f"Star {r['star']}, kernel {r['kernel']}, {r['neighbours']} neighbours. Equal-nu errors are "
+             "against the kernel-smoothed target (what the APM minimises); the final ones, after the "
+             "baryon-number correction, against N* itself.", "",
+             "| N | start | APM wall [s] | iterations (kept) | equal-nu start: median / p90 | equal-nu kept: median / p90 | final interior median / p90 / p99 | shell median | enclosed baryon error |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for a in r["apm"]:
         i = a["interior"]
-        lines.append(f"| {a['n']} | {a['wall_seconds']:.1f} | {a['iterations']} ({a['kept_iteration']}) | "
+        lines.append(f"| {a['n']} | {a.get('start', 'stretched')} | {a['wall_seconds']:.1f} | "
+                     f"{a['iterations']} ({a['kept_iteration']}) | "
                      f"{a['equal_nu_start_median']:.1e} / {a['equal_nu_start_p90']:.1e} | "
-                     f"{i['median']:.1e} / {i['p90']:.1e} / {i['p99']:.1e} | {a['enclosed_baryon_error']:.1e} |")
+                     f"{a['equal_nu_kept_median']:.1e} / {a['equal_nu_kept_p90']:.1e} | "
+                     f"{i['median']:.1e} / {i['p90']:.1e} / {i['p99']:.1e} | {a['shell_median']:.1e} | "
+                     f"{a['enclosed_baryon_error']:.1e} |")
+    if "bns" in r:
+        b = r["bns"]
+        lines += ["", f"LORENE binary ({Path(b['lorene']).parent.name}), `sphincs-id bns --lorene ... "
+                      f"--particles N` with its checks on {b['points']} points per level; star 1 (star 2 "
+                      "is its mirror image); constraints L2 over the mesh with the particles' mapped "
+                      "matter and with LORENE's.", "",
+                      "| N | wall [s] | iterations (kept) | interior median / p90 / p99 | shell median | enclosed baryon error | sum nu - M_b | H_L2 particles / LORENE | M_L2 particles / LORENE |",
+                      "|---|---|---|---|---|---|---|---|---|"]
+        for row in b["rows"]:
+            s1, c = row["star1"], row["constraints"]
+            i = s1["interior"]
+            lines.append(f"| {row['n']} | {row['wall_seconds']:.0f} | {s1['iterations']} ({s1['kept_iteration']}) | "
+                         f"{i['median']:.1e} / {i['p90']:.1e} / {i['p99']:.1e} | {s1['shell_median']:.1e} | "
+                         f"{s1['enclosed_baryon_error']:.1e} | {s1['total_baryon_error']:.0e} | "
+                         f"{c['particle_matter']['H_L2']:.2e} / {c['lorene_matter']['H_L2']:.2e} | "
+                         f"{c['particle_matter']['M_L2']:.2e} / {c['lorene_matter']['M_L2']:.2e} |")
     lines += ["", "| N | pairs | neighbours [s] | pairs/s | density [s] | pairs/s | cKDTree k=302 [s] | pairs/s |",
               "|---|---|---|---|---|---|---|---|"]
     for k in r["kernels"]:

@@ -6,18 +6,27 @@ target computing-frame density N*(r) = sqrt(gamma) Theta n = psi^6 n of the stat
 isotropic coordinates (Rosswog 2020, MNRAS 498, 4230, sec. 2.4 and eq. 40; the SPHINCS_ID
 version of Diener, Rosswog & Torsello 2022 is summarised in METHOD.md 9.2). Per iteration:
 
-    dN_a  = N*_SPH,a / N*(r_a) - 1, clipped to [-0.9, 1]
+    dN_a  = N*_SPH,a / <N*>_a - 1, clipped to [-0.9, 1]
     Pi_a  = 1 + dN_a       (>= 0.1 as in METHOD.md 9.2 step d)
     dr_a  = -xi h_a^2 sum_b V_b (Pi_a + Pi_b) grad_a W_ab(h_a),   V_b = nu_b / N*_SPH,b
 
-with every step capped at max_step h_a and moves out of the star rejected. Two departures
-from SPHINCS_ID, both measured on the K=100, Gamma=2 star (see the README):
+with every step capped at max_step h_a and moves out of the star rejected. <N*>_a is the
+kernel-smoothed target int N*(x) W(|x_a - x|, h_a) d^3x (smoothed_density): what the SPH sum of
+a perfect equal-nu placement gives. Against N*(r_a) itself no placement can do better than the
+smoothing of the profile (measured: -4.8 % at the centre, +12 % at s = 0.85 for 2000 particles
+and 300 neighbours), and the iteration chases that bias instead of the particle noise.
+Three departures from SPHINCS_ID, measured on the K=100, Gamma=2 star (see the README):
+  * xi = 0.15 at every neighbour number. It converges at 100 and at 300 neighbours; 0.2 stalls
+    at 100 neighbours and 0.25 diverges at 300 (from a random start), so the coefficient scaled
+    up with the neighbour number that this code had (0.36 at 300) made the error grow;
   * the ghost particles outside the surface are a neutral wall (Pi = 1, no density), not a
     pressure 3 i max(Pi): a strong ghost pressure compresses the star and spoils the interior;
   * after every step the particles are re-stretched radially so that the enclosed baryon
     number is exact; without it the iteration drains mass from the centre wherever the
     target density falls to zero at the surface.
-After the iteration the ghosts are dropped and the baryon numbers are corrected
+The iteration starts from the FCC lattice stretched radially to the star (start "stretched"),
+from the uniform lattice cut to the star ("lattice") or from that lattice jittered by 0.3 of
+its spacing ("random"). After the iteration the ghosts are dropped and the baryon numbers are corrected
 (correct_baryon_numbers). Baryon numbers count baryons of unit rest mass, so sum nu = M_b.
 
 relax and correct_baryon_numbers work on a star-centred *target*, so that the same iteration
@@ -45,9 +54,13 @@ from stages.initial_data.tov import StarTarget
 from stages.particles.density import density_sum
 from stages.particles.indicators import quality_indicators, surface_flags
 from stages.particles.neighbours import build_tree, smoothing_lengths_and_neighbours
-from stages.physics.kernels import DEFAULT_NEIGHBOURS, KERNEL_IDS, dw_dr, kernel_id
+from stages.physics.kernels import DEFAULT_NEIGHBOURS, KERNEL_IDS, dw_dr, kernel_id, w_array
 
 INTERIOR = 0.9  # r < 0.9 R_iso is "interior" in the quality report (issue 3)
+STARTS = ("stretched", "lattice", "random")
+JITTER = 0.3  # the random start's Gaussian displacement, in lattice spacings
+SMOOTHING_EVERY = 10  # iterations between evaluations of the smoothed target's ratio to N*
+KERNEL_NAMES = {v: k for k, v in KERNEL_IDS.items()}
 
 
 @dataclass(frozen=True)
@@ -55,14 +68,15 @@ class APMSettings:
     kernel: str = "wendland_c6"
     neighbours: int | None = None  # None: the kernel's default (300 for Wendland C6)
     max_iterations: int = 100
-    xi: float = 0.15  # step coefficient of R20b eq. 40 at 100 neighbours (see relax)
+    xi: float = 0.15  # step coefficient of R20b eq. 40 (module doc)
     max_step: float = 0.1  # largest move per iteration, in units of h_a
     pressure_floor: float = 0.1  # METHOD.md 9.2 step d
     nu_ratio_max: float = 2.0  # METHOD.md 9.2 step 6 (nuratio_thres)
     nu_iterations: int = 50  # METHOD.md 9.2 step 6 (mass_it, at most 50)
-    stall_window: int = 10  # stop when the interior error has not improved for this many steps
+    stall_window: int = 20  # stop when the interior error has stalled for this many steps (relax)
     equatorial: bool = False
     seed: int = 0
+    start: str = "stretched"  # STARTS
 
     @property
     def n_nb(self):
@@ -81,6 +95,8 @@ def check_request(n, settings):
             f"{4 * (settings.n_nb + 1)} particles or fewer neighbours")
     if settings.equatorial and n % 2:
         raise UserInputError(f"equatorial symmetry needs an even particle number (got {n})")
+    if settings.start not in STARTS:
+        raise UserInputError(f"unknown APM start '{settings.start}'; choose one of {', '.join(STARTS)}")
     if settings.max_iterations < 0:
         raise UserInputError("the number of APM iterations cannot be negative")
 
@@ -132,6 +148,59 @@ def _neighbours(pos, n_nb, h_guess=None):
     return smoothing_lengths_and_neighbours(pos, n_nb, tree, h_guess=h_guess)
 
 
+def _ball_quadrature(n_radial=8):
+    """Nodes (q, 3) in the unit ball and weights (q,) for int f d^3x: Gauss-Legendre in r
+    (weight r^2) times the 14-point degree-5 sphere rule (6 axes with weight 1/15, 8 cube
+    diagonals with 3/40 of 4 pi), rotated from shell to shell so that no ray is sampled twice."""
+    x, w = np.polynomial.legendre.leggauss(n_radial)
+    r = 0.5 * (x + 1.0)
+    w_r = 4.0 * np.pi * r**2 * 0.5 * w
+    diagonals = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)]) / math.sqrt(3)
+    dirs = np.vstack([np.eye(3), -np.eye(3), diagonals])
+    w_dir = np.concatenate([np.full(6, 1.0 / 15.0), np.full(8, 3.0 / 40.0)])
+    nodes, weights = [], []
+    for k in range(n_radial):
+        c, s = math.cos(0.7 * k), math.sin(0.7 * k)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.array(
+            [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+        nodes.append(r[k] * dirs @ rot.T)
+        weights.append(w_r[k] * w_dir)
+    return np.vstack(nodes), np.concatenate(weights)
+
+
+_BALL = _ball_quadrature()
+
+
+def smoothed_density(target, pos, h, kid, chunk=20000):
+    """<N*>_a = int N*(x) W(|x_a - x|, h_a) d^3x / int W (module doc) at star-centred points, by
+    the 112-point ball rule over the kernel's support 2 h_a; dividing by the rule's own int W
+    makes a constant exact. Converged to 1e-5 against 16 radial nodes on the TOV star."""
+    nodes, weights = _BALL
+    u = np.linalg.norm(nodes, axis=1)
+    out = np.empty(len(pos))
+    for i in range(0, len(pos), chunk):
+        p, hh = pos[i:i + chunk], h[i:i + chunk]
+        pts = p[:, None, :] + (2.0 * hh)[:, None, None] * nodes[None]
+        wk = weights[None, :] * w_array(2.0 * hh[:, None] * u[None, :], hh[:, None], KERNEL_NAMES[kid])
+        dens = target.density(pts.reshape(-1, 3)).reshape(pts.shape[:2])
+        out[i:i + chunk] = np.sum(wk * dens, axis=1) / np.sum(wk, axis=1)
+    return out
+
+
+def _uniform_start(target, lattice, settings, rng):
+    """The "lattice" and "random" starts (module doc), pulled inside the surface."""
+    pos = lattice * (0.98 * target.R / np.max(np.linalg.norm(lattice, axis=1)))
+    if settings.start == "random":
+        spacing = (4.0 / 3.0 * math.pi * target.R**3 / len(pos)) ** (1.0 / 3.0)
+        pos = pos + JITTER * spacing * rng.normal(size=pos.shape)
+        if settings.equatorial:
+            half = len(pos) // 2
+            pos[:half, 2] = np.abs(pos[:half, 2])
+            pos[half:] = pos[:half] * np.array([1.0, 1.0, -1.0])
+    s = target.scaled_radius(pos)
+    return pos * np.minimum(1.0, 0.98 / np.maximum(s, 1e-300))[:, None]
+
+
 def _error_stats(dN, s):
     inner = np.abs(dN[s < INTERIOR])
     return float(np.median(inner)), float(np.percentile(inner, 90))
@@ -141,18 +210,19 @@ def relax(target, n, settings=APMSettings(), progress=None):
     """Place n equal-baryon-number particles on `target` (see the module doc) by the APM.
 
     The iteration keeps the configuration with the smallest 90th-percentile interior density
-    error it has seen (the stretched start included) and stops after stall_window iterations
-    without a gain of 0.1 %. Returns (positions (n,3), history dict of per-iteration arrays,
+    error against the smoothed target it has seen (the start included) and stops when the error
+    has stalled (see the loop). Returns (positions (n,3), history dict of per-iteration arrays,
     ghost count, index of the kept configuration). progress(iteration, total, median_err,
     p90_err) is called once per iteration.
     """
     check_request(n, settings)
     rng = np.random.default_rng(settings.seed)
     kid = kernel_id(settings.kernel)
-    pos = target.stretch(fcc_ball(n, settings.equatorial, rng))
+    lattice = fcc_ball(n, settings.equatorial, rng)
+    pos = target.stretch(lattice)
     nu = target.M_b / n
-    # Ghost wall: FCC spaced like the outermost 2 % of particles (mean target density there),
-    # one full kernel support of the outermost particles thick.
+    # Ghost wall: FCC spaced like the outermost 2 % of the stretched lattice's particles (mean
+    # target density there), one full kernel support of those particles thick, whatever the start.
     s = target.scaled_radius(pos)
     outer = s >= np.quantile(s, 0.98)
     outer_density = float(np.mean(target.density(pos[outer])))
@@ -162,11 +232,10 @@ def relax(target, n, settings=APMSettings(), progress=None):
     n_all = n + len(ghosts)
     nu_real = np.where(np.arange(n_all) < n, nu, 0.0)  # ghosts add no density ...
     ghost_vol = nu / outer_density  # ... but have a volume for the pressure sum
-    # The response of a displaced particle per iteration falls as n_nb^-0.8 (measured: gain
-    # 1.6, 1.0, 0.41 for xi = 0.5 at 60, 100, 300 neighbours); scaling xi keeps it fixed.
-    xi = settings.xi * (settings.n_nb / 100.0) ** 0.8
+    if settings.start != "stretched":
+        pos = _uniform_start(target, lattice, settings, rng)
     history = {k: [] for k in ("median_error", "p90_error", "max_step")}
-    best, since_best, best_pos, best_it = np.inf, 0, pos, 0
+    best, stalled, best_pos, best_it = np.inf, 0, pos, 0
     h_prev = None
     for it in range(settings.max_iterations):
         all_pos = np.concatenate([pos, ghosts])
@@ -174,12 +243,15 @@ def relax(target, n, settings=APMSettings(), progress=None):
         h_prev = h
         dens = density_sum(all_pos, nu_real, h, off, idx, kid)
         tgt = target.density(pos)
+        if it % SMOOTHING_EVERY == 0:  # the ratio moves slowly with the particles
+            smoothing = smoothed_density(target, pos, h[:n], kid) / np.where(tgt > 0.0, tgt, 1.0)
+        tgt = tgt * smoothing
         dN = np.where(tgt > 0.0, dens[:n] / np.where(tgt > 0.0, tgt, 1.0) - 1.0, 0.0)
         pi = np.ones(n_all)  # ghosts: the neutral pressure of a correct density
         pi[:n] = 1.0 + np.clip(dN, settings.pressure_floor - 1.0, 1.0)
         vol = np.full(n_all, ghost_vol)
         vol[:n] = nu / dens[:n]
-        step = _displacement(all_pos, vol, pi, h, off, idx, kid, xi, settings.max_step, n)
+        step = _displacement(all_pos, vol, pi, h, off, idx, kid, settings.xi, settings.max_step, n)
         new = pos + step
         outside = target.scaled_radius(new) >= 1.0
         new[outside] = pos[outside]  # a move into vacuum is rejected (METHOD.md 9.2 step f)
@@ -202,12 +274,14 @@ def relax(target, n, settings=APMSettings(), progress=None):
         history["max_step"].append(float(np.max(np.linalg.norm(step, axis=1) / h[:n])))
         if progress is not None:
             progress(it + 1, settings.max_iterations, med, p90)
-        if p90 < best * (1.0 - 1e-3):
-            since_best = 0
-        else:
-            since_best += 1
+        # A stall: for stall_window steps running, no gain of 0.1 % on the error stall_window
+        # steps before. The first steps from an ordered start raise the error (the lattice's
+        # order is lost) for up to ~10 steps before they lower it, so the window is longer.
+        w = settings.stall_window
+        p90s = history["p90_error"]
+        stalled = stalled + 1 if it >= w and p90 >= (1.0 - 1e-3) * p90s[it - w] else 0
         best = min(best, p90)
-        if since_best >= settings.stall_window:
+        if stalled >= w:
             break
     return best_pos, {k: np.asarray(v) for k, v in history.items()}, len(ghosts), best_it
 

@@ -144,6 +144,14 @@ def star_centres(evaluate, fig):
             np.array([x[~neg][np.argmax(rho[~neg])], 0.0, 0.0])]
 
 
+def star_target(evaluate, fig, k, centres=None):
+    """The APM target of star k (0: x < 0, 1: x > 0); centres: star_centres's, if known."""
+    r_max = 1.25 * units.lorene_km_to_code(max(fig[f"rad{j}_{a}"] for j in (1, 2)
+                                               for a in ("x_comp", "x_opp", "y", "z")))
+    centres = star_centres(evaluate, fig) if centres is None else centres
+    return LoreneStarTarget(evaluate, centres[k], r_max, float(fig[f"mass{k + 1}_b"]))
+
+
 def particle_counts(n, masses, even):
     """Particles per star for equal baryon numbers (n_k proportional to M_b,k), even if asked."""
     n1 = int(round(n * masses[0] / sum(masses)))
@@ -162,12 +170,10 @@ def place_stars(evaluate, fig, n, settings, progress=None):
         counts = (n // 2, n // 2)
     for c in counts:
         apm.check_request(c, settings)
-    r_max = 1.25 * units.lorene_km_to_code(max(fig[f"rad{k}_{a}"] for k in (1, 2)
-                                               for a in ("x_comp", "x_opp", "y", "z")))
     centres = star_centres(evaluate, fig)
     stars = []
     for k in (0,) if mirror else (0, 1):
-        target = LoreneStarTarget(evaluate, centres[k], r_max, masses[k])
+        target = star_target(evaluate, fig, k, centres)
         pos, history, n_ghost, best_it = apm.relax(
             target, counts[k], settings,
             None if progress is None else lambda *a, k=k: progress(k + 1, *a))
@@ -180,7 +186,7 @@ def place_stars(evaluate, fig, n, settings, progress=None):
                                                     "mirrored": False}})
     if mirror:
         flip = np.array([-1.0, 1.0, 1.0])
-        target = LoreneStarTarget(evaluate, centres[0] * flip, r_max, masses[1])
+        target = star_target(evaluate, fig, 1, [None, centres[0] * flip])
         one = stars[0]
         scale = masses[1] / masses[0]
         sph = {k: v * scale if k in ("baryon_number", "N_star") else v for k, v in one["sph"].items()}

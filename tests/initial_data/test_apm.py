@@ -88,11 +88,52 @@ def test_equatorial_symmetry(star):
                                rtol=1e-10)
 
 
+class _Quadratic:
+    """A density a + b r^2 (only what smoothed_density asks of a target)."""
+
+    def density(self, pos):
+        return 2.0 + 0.3 * np.sum(pos**2, axis=1)
+
+
+def test_smoothed_density_is_exact_for_a_quadratic_density():
+    """<a + b r^2>_W = a + b r_a^2 + b <|x|^2>_W: the ball rule (8 Gauss-Legendre radii, degree-5
+    sphere) integrates the Wendland C6 polynomial times a quadratic exactly."""
+    from scipy.integrate import quad
+
+    from stages.physics.kernels import w_array
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(-1, 1, size=(50, 3))
+    h = rng.uniform(0.2, 0.6, 50)
+    got = apm.smoothed_density(_Quadratic(), pos, h, kernel_id("wendland_c6"))
+    for a in range(0, 50, 7):
+        m0, m2 = (quad(lambda r, p=p, ha=h[a]: 4 * np.pi * r**p * w_array(r, ha), 0, 2 * h[a])[0]
+                  for p in (2, 4))
+        assert got[a] == pytest.approx(2.0 + 0.3 * (pos[a] @ pos[a] + m2 / m0), rel=1e-12)
+
+
+@pytest.mark.parametrize("start", ["random", "lattice"])
+def test_apm_converges_from_a_uniform_start(star, start):
+    """From the uniform lattice cut to the star, and from it jittered, the iteration lowers the
+    error against the smoothed target to within twice the stretched start's (issue 21; measured
+    at 4000 particles, 100 neighbours, 100 iterations: random 7.0e-3 / 1.9e-2, lattice
+    6.0e-3 / 1.8e-2, the stretched start 4.0e-3 / 6.4e-2 median / p90), and keeps a late
+    iteration."""
+    settings = apm.APMSettings(neighbours=100, max_iterations=100, stall_window=100, start=start)
+    pos, history, _, kept = apm.relax(StarTarget(star), 4000, settings)
+    _, stretched, _, _ = apm.relax(StarTarget(star), 4000, apm.APMSettings(neighbours=100, max_iterations=1))
+    assert history["p90_error"][0] > 0.5  # the uniform start is far from the star
+    assert kept > 30
+    assert history["median_error"][kept] < 2 * stretched["median_error"][0]
+    assert history["p90_error"][kept] < 2 * stretched["p90_error"][0]
+    assert np.max(StarTarget(star).scaled_radius(pos)) < 1.0
+
+
 @pytest.mark.parametrize("n,settings,match", [
     (500, apm.APMSettings(), "too few"),
     (5000, apm.APMSettings(kernel="gaussian"), "unknown kernel"),
     (5001, apm.APMSettings(neighbours=60, equatorial=True), "even"),
     (5000, apm.APMSettings(neighbours=3), "at least 8"),
+    (5000, apm.APMSettings(start="glass"), "unknown APM start"),
 ])
 def test_bad_requests(n, settings, match):
     with pytest.raises(UserInputError, match=match):

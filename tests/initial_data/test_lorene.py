@@ -275,6 +275,26 @@ def test_binary_particles_reproduce_the_lorene_density(particles9):
 
 
 @needs_lorene
+def test_apm_converges_on_a_binary_star_from_a_random_start(binary9, tmp_path):
+    """The tidally deformed star 1 from a jittered uniform lattice: the APM lowers the error
+    against the smoothed target to within twice the stretched start's and keeps a late
+    iteration (issue 21; measured at 4000 particles, 100 neighbours, 60 iterations: kept 59,
+    median / p90 1.1e-2 / 3.0e-2 against the stretched start's 1.5e-2 / 1.0e-1)."""
+    from stages.initial_data import apm, bns_particles
+
+    resu, _ = binary9
+    _, fig = lorene.evaluate(resu, np.zeros((1, 3)), tmp_path)
+    target = bns_particles.star_target(lambda x: lorene.evaluate(resu, x, tmp_path)[0], fig, 0)
+    settings = apm.APMSettings(neighbours=100, max_iterations=60, stall_window=60, start="random")
+    pos, history, _, kept = apm.relax(target, 4000, settings)
+    _, stretched, _, _ = apm.relax(target, 4000, apm.APMSettings(neighbours=100, max_iterations=1))
+    assert history["p90_error"][0] > 0.5 and kept > 30
+    assert history["median_error"][kept] < 2 * stretched["median_error"][0]
+    assert history["p90_error"][kept] < 2 * stretched["p90_error"][0]
+    assert np.max(target.scaled_radius(pos)) < 1.0
+
+
+@needs_lorene
 def test_binary_particles_move_with_the_lorene_fluid(particles9, binary9, tmp_path):
     from stages.initial_data.bns_particles import fluid_at
 
