@@ -88,6 +88,7 @@ COWLING_N ?= 4000 8000 16000
 # the first 0.3 ms hold the particle surface settling from the APM state: not a mode
 COWLING_TMIN ?= 0.3 ms
 STAR := --eos polytrope --K 100 --gamma 2 --rho-c 1.28e-3
+LORENE_OK := $(wildcard ../lorene/build/coal)
 tov-cowling:
 	@mkdir -p $(OUT)/cowling
 	for n in $(COWLING_N); do \
@@ -355,8 +356,13 @@ bench-tov:
 	python bench/bench_tov.py --out results/bench_tov.json
 	python bench/update_readme.py ../README.md results
 
+# The binary rows place 2 x 2e4, 5e4 and 1e5 particles on the 45 km, 17x13x12 LORENE binary
+# of bns-lorene-reference (computed first if missing, about 5 min); without LORENE they are
+# skipped.
 bench-apm:
-	python bench/bench_apm.py --out results/bench_apm.json
+	$(if $(LORENE_OK),$(MAKE) $(OUT)/bns-ref/45_17.json)
+	python bench/bench_apm.py --out results/bench_apm.json \
+	  $(if $(LORENE_OK),--lorene $(OUT)/bns-ref/45_17.lorene/resu.d)
 	python bench/update_readme.py ../README.md results
 
 bench-sph:

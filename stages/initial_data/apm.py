@@ -26,8 +26,9 @@ Three departures from SPHINCS_ID, measured on the K=100, Gamma=2 star (see the R
     target density falls to zero at the surface.
 The iteration starts from the FCC lattice stretched radially to the star (start "stretched"),
 from the uniform lattice cut to the star ("lattice") or from that lattice jittered by 0.3 of
-its spacing ("random"). After the iteration the ghosts are dropped and the baryon numbers are corrected
-(correct_baryon_numbers). Baryon numbers count baryons of unit rest mass, so sum nu = M_b.
+its spacing ("random"). After the iteration the ghosts are dropped and the baryon numbers are
+corrected (correct_baryon_numbers); place keeps the stretched start instead when its corrected
+error is the smaller (place). Baryon numbers count baryons of unit rest mass, so sum nu = M_b.
 
 relax and correct_baryon_numbers work on a star-centred *target*, so that the same iteration
 places the particles of a TOV star (tov.StarTarget) and of each star of a binary
@@ -42,7 +43,7 @@ places the particles of a TOV star (tov.StarTarget) and of each star of a binary
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numba
 import numpy as np
@@ -325,14 +326,37 @@ def correct_baryon_numbers(target, pos, settings):
             "Q1": q1, "Q2": q2, "Q3": q3, "div_r": divr}
 
 
+def place(target, n, settings=APMSettings(), progress=None):
+    """relax, then correct_baryon_numbers: what a star file gets. From the stretched start, the
+    start itself is corrected too and kept if its interior p90 error against N* is the smaller
+    one: a stretched lattice with fitted baryon numbers can beat the relaxed particles (the
+    TOV star at 300 neighbours: 6.8e-4 against 9e-4 at N = 20000), and never does on a binary.
+    Returns (positions, correct_baryon_numbers's dict, history, attributes)."""
+    pos, history, n_ghost, best_it = relax(target, n, settings, progress)
+    sph = correct_baryon_numbers(target, pos, settings)
+    p90 = _final_p90(target, pos, sph)
+    attrs = {"iterations": len(history["median_error"]), "ghost_particles": n_ghost,
+             "relaxed_iteration": best_it, "relaxed_final_p90": p90}
+    if settings.start == "stretched" and best_it > 0:
+        start = relax(target, n, replace(settings, max_iterations=1))[0]
+        start_sph = correct_baryon_numbers(target, start, settings)
+        attrs["start_final_p90"] = _final_p90(target, start, start_sph)
+        if attrs["start_final_p90"] < p90:
+            pos, sph, best_it = start, start_sph, 0
+    return pos, sph, history, attrs | {"kept_iteration": best_it}
+
+
+def _final_p90(target, pos, sph):
+    inner = target.scaled_radius(pos) < INTERIOR
+    return float(np.percentile(np.abs(sph["N_star"][inner] / sph["N_star_target"][inner] - 1.0), 90))
+
+
 def build_particles(star, n, settings=APMSettings(), progress=None):
     """APM placement plus baryon-number correction: the particle datasets of a star file.
 
     Returns (datasets, apm group datasets, apm group attributes)."""
     t0 = time.perf_counter()
-    target = StarTarget(star)
-    pos, history, n_ghost, best_it = relax(target, n, settings, progress)
-    sph = correct_baryon_numbers(target, pos, settings)
+    pos, sph, history, placed = place(StarTarget(star), n, settings, progress)
     r = np.linalg.norm(pos, axis=1)
     psi = star.at_isotropic_radius(r, "psi")
     n_rest = sph["N_star"] / psi**6  # rest-frame density from the SPH estimate (METHOD.md 9.2 step 8)
@@ -354,6 +378,5 @@ def build_particles(star, n, settings=APMSettings(), progress=None):
         "Q1": sph["Q1"], "Q2": sph["Q2"], "Q3": sph["Q3"],
     }
     attrs = {k: v for k, v in asdict(settings).items() if v is not None}
-    attrs |= {"neighbours": settings.n_nb, "iterations": len(history["median_error"]),
-              "ghost_particles": n_ghost, "kept_iteration": best_it, "wall_seconds": time.perf_counter() - t0}
+    attrs |= placed | {"neighbours": settings.n_nb, "wall_seconds": time.perf_counter() - t0}
     return particles, history, attrs

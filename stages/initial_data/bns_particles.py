@@ -174,16 +174,12 @@ def place_stars(evaluate, fig, n, settings, progress=None):
     stars = []
     for k in (0,) if mirror else (0, 1):
         target = star_target(evaluate, fig, k, centres)
-        pos, history, n_ghost, best_it = apm.relax(
+        pos, sph, history, attrs = apm.place(
             target, counts[k], settings,
             None if progress is None else lambda *a, k=k: progress(k + 1, *a))
-        sph = apm.correct_baryon_numbers(target, pos, settings)
         stars.append({"target": target, "centre": target.centre, "position": pos, "sph": sph,
-                      "history": history, "attrs": {"ghost_particles": n_ghost,
-                                                    "kept_iteration": best_it,
-                                                    "iterations": len(history["median_error"]),
-                                                    "table_baryon_mass": target.table_mass,
-                                                    "mirrored": False}})
+                      "history": history, "attrs": attrs | {"table_baryon_mass": target.table_mass,
+                                                            "mirrored": False}})
     if mirror:
         flip = np.array([-1.0, 1.0, 1.0])
         target = star_target(evaluate, fig, 1, [None, centres[0] * flip])

@@ -76,7 +76,11 @@ def test_particle_star_reproduces_tov(star, placed):
     assert np.array_equal(np.sort(particles["id"]), np.arange(4000))
     assert 0 < particles["surface"].sum() < 4000
     assert len(history["p90_error"]) == attrs["iterations"] <= 30
-    assert history["p90_error"][attrs["kept_iteration"]] == history["p90_error"].min()
+    assert history["p90_error"][attrs["relaxed_iteration"]] == history["p90_error"].min()
+    # the relaxed particles beat the stretched lattice after the correction (measured at 4000
+    # particles, 100 neighbours: interior p90 8e-5 against 4.8e-2), so they are kept
+    assert attrs["relaxed_final_p90"] < 0.1 * attrs["start_final_p90"]
+    assert attrs["kept_iteration"] == attrs["relaxed_iteration"] > 0
 
 
 def test_equatorial_symmetry(star):
