@@ -426,11 +426,12 @@ def collapse_cmd(run_dir, plot, as_json):
 
 
 @main.command("gw")
-@click.argument("run_dir", type=click.Path(file_okay=False))
-@click.option("--source", type=click.Choice(["psi4", "quadrupole"]), default="psi4",
-              show_default=True,
-              help="psi4 modes of a bssn run's [gw] extraction, or the particle quadrupole "
-                   "formula (\"quadrupole\" in output.diagnostics).")
+@click.argument("run_dir", metavar="RUN", type=click.Path())
+@click.option("--source", type=click.Choice(["psi4", "quadrupole", "lvk"]), default=None,
+              help="psi4 modes of a bssn run's [gw] extraction (the default for a run "
+                   "directory), the particle quadrupole formula (\"quadrupole\" in "
+                   "output.diagnostics), or the modes of an LVK NR-injection file (the default "
+                   "when RUN is a file).")
 @click.option("--extrapolate", type=click.Choice(["nakano", "polynomial", "none"]), default=None,
               help="to null infinity: Nakano et al. 2015 at one radius (default), a polynomial "
                    "in 1/R over all radii (>= 3 spanning 2x), or none (r h at one radius).")
@@ -454,18 +455,26 @@ def collapse_cmd(run_dir, plot, as_json):
               help="source distance for the dimensionless strain h = (r h)/D, e.g. '40 Mpc'.")
 @click.option("--out", type=click.Path(dir_okay=False), default=None,
               help="write the strain modes and h+, hx (NetCDF).")
+@click.option("--lvk", type=click.Path(dir_okay=False), default=None,
+              help="write the strain modes as an LVK NR-injection file (HDF5, format 2) for "
+                   "lalsimulation, in units of the run's mass (--mass; 1 Msun without one).")
+@click.option("--mass-ratio", type=float, default=1.0, show_default=True,
+              help="m1/m2 >= 1 of the --lvk file's two objects (lalsimulation requires the "
+                   "requested masses to match it).")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
               help="write r h+ and r hx, the mode amplitudes and frequencies (PNG).")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
 @guarded
 def gw_cmd(run_dir, source, extrapolate, radius, omega0, f_cut, theta, phi, modes_text, mass,
-           distance, out, plot, as_json):
+           distance, out, lvk, mass_ratio, plot, as_json):
     """Gravitational waves of a run: the strain modes r h^{lm} at null infinity (from psi4 by
     fixed-frequency integration and extrapolation, or from the quadrupole formula), h+ and hx
     for an observer, peak amplitude, frequencies (1/Msun and kHz), radiated energy, and the
     error estimates of the cut-off and the extrapolation. Conventions: psi4 = d2/dt2 (h+ - i hx),
     h+ - i hx = sum h^{lm} -2Y_lm (LAL), omega = -d phase/dt (2 Omega for the (2,2) mode of a
-    binary rotating about +z)."""
+    binary rotating about +z). RUN is a run directory or an LVK NR-injection file."""
+    from pathlib import Path
+
     from stages.analyze.gw_report import gw_analysis
     from stages.errors import UserInputError
     from stages.physics.units import parse_angular_frequency, parse_length
@@ -474,12 +483,20 @@ def gw_cmd(run_dir, source, extrapolate, radius, omega0, f_cut, theta, phi, mode
         raise UserInputError("give --omega0 or --f-cut, not both")
     if f_cut is not None and not 0.0 < f_cut < 1.0:
         raise UserInputError(f"--f-cut must lie between 0 and 1 (got {f_cut:g})")
+    if source is None:
+        source = "lvk" if Path(run_dir).is_file() else "psi4"
     result = gw_analysis(
         run_dir, source=source, extrapolate=extrapolate, radius=radius,
         omega0=None if omega0 is None else parse_angular_frequency(omega0),
         f_cut=DEFAULT_F_CUT if f_cut is None else f_cut, theta=theta, phi=phi,
         modes=_parse_modes(modes_text), mass=mass,
         distance=None if distance is None else _positive_distance(parse_length(distance)))
+    record = None
+    if lvk:  # before any file is written: a bad --mass-ratio writes nothing
+        from stages.analyze.lvk import lvk_record
+
+        objects = ("NS", "NS") if (Path(run_dir) / "star.h5").is_file() else ("none", "none")
+        record = lvk_record(result, mass_ratio, Path(run_dir).name, objects)
     if out:
         import numpy as np
 
@@ -488,6 +505,10 @@ def gw_cmd(run_dir, source, extrapolate, radius, omega0, f_cut, theta, phi, mode
         write_strain(out, result.t, [(h.l, h.m) for h in result.strain],
                      np.stack([h.values for h in result.strain], axis=-1),
                      (result.h_plus, result.h_cross), result.attrs, result.at_distance)
+    if record is not None:
+        from stages.io.lvk_file import write_lvk
+
+        write_lvk(lvk, record)
     if plot:
         from stages.analyze.plots import gw_figure
         from stages.io.figures import save_figure

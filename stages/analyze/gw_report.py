@@ -11,6 +11,8 @@ Two sources:
     ('polynomial'); both relative to the mode's peak |r h|.
   * quadrupole (particle runs with "quadrupole" in output.diagnostics): r h^{2m} from the
     recorded d2I_ij/dt2 (stages.physics.quadrupole), at coordinate time, no integration.
+  * lvk (an LVK NR-injection file, ours or another code's: stages.analyze.lvk): the strain
+    modes it holds, r h = amp M e^{i phase} at u = X M with M its mass unit (or --mass).
 
 The default cut-off is omega0 = f_cut |omega_peak| with omega_peak the spectral peak of the
 mode's r psi4 at the analysed radius and f_cut = DEFAULT_F_CUT: below the lowest frequency of
@@ -33,7 +35,7 @@ from stages.physics.harmonics import modes_list
 from stages.physics.quadrupole import strain_modes
 
 EXTRAPOLATIONS = ("nakano", "polynomial", "none")
-SOURCES = ("psi4", "quadrupole")
+SOURCES = ("psi4", "quadrupole", "lvk")
 MIN_SAMPLES = 8  # fewer psi4 samples than this make no waveform
 RADIUS_TOL = 1e-6  # relative: a requested radius matches a recorded one within this
 
@@ -160,6 +162,22 @@ def _quadrupole_modes(run_dir, wanted, mass):
     return strain, [h.derivative() for h in strain], rows, info
 
 
+# --- an LVK file --------------------------------------------------------------------------
+def _lvk_modes(path, wanted, mass):
+    from stages.analyze.lvk import modes_from_lvk
+    from stages.io.lvk_file import read_lvk
+
+    record = read_lvk(path)
+    available, mass, mass_source = modes_from_lvk(record, mass)
+    by_mode = {(h.l, h.m): h for h in available}
+    strain = [by_mode[lm] for lm in _select_modes(list(by_mode), wanted, str(path))]
+    rows = [{"omega0": None, "omega0_error": None, "extrapolation_error": None}
+            for _ in strain]
+    info = {"source": "lvk", "extrapolation": "as written in the file",
+            "lvk_name": record.attrs.get("name"), "mass": mass, "mass_source": mass_source}
+    return strain, [h.derivative() for h in strain], rows, info
+
+
 # --- the report ----------------------------------------------------------------------------
 def _frequencies(omega, mass):
     out = {"omega": omega, "f_kHz": wf.khz(omega)}
@@ -201,9 +219,10 @@ def gw_analysis(run_dir, source="psi4", extrapolate=None, radius=None, omega0=No
         given = [n for n, v in (("--extrapolate", extrapolate), ("--radius", radius),
                                 ("--omega0", omega0)) if v is not None]
         if given:
-            raise UserInputError(f"{given[0]} applies to psi4; the quadrupole formula gives the "
-                                 f"strain directly")
-        strain, news, errors, info = _quadrupole_modes(run_dir, modes, mass)
+            what = "the quadrupole formula" if source == "quadrupole" else "an LVK file"
+            raise UserInputError(f"{given[0]} applies to psi4; {what} gives the strain directly")
+        read = _quadrupole_modes if source == "quadrupole" else _lvk_modes
+        strain, news, errors, info = read(run_dir, modes, mass)
     t, hp, hc = wf.polarisations(strain, theta, phi)
     rows = [mode_summary(h, n, info["mass"], e) for h, n, e in zip(strain, news, errors,
                                                                    strict=True)]
