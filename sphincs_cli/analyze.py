@@ -634,3 +634,19 @@ def _print_ejecta(rep):
     for t, tm, mg, mb, ve in zip(s["time"], s["time_ms"], s["M_ej_geodesic"],
                                  s["M_ej_bernoulli"], s["v_ej_mean"], strict=True):
         click.echo(f"{t:12.6g} {tm:10.4g} {mg:12.6g} {mb:12.6g} {num(ve, '.4f'):>8}")
+
+
+@main.command("xdmf")
+@click.argument("run_dir", metavar="RUN", type=click.Path(file_okay=False))
+@click.option("--upgrade", is_flag=True,
+              help="first rewrite grid files of format version 1 (z varying fastest, which "
+                   "XDMF cannot describe) in version 2; the values stay the same.")
+@guarded
+def xdmf_cmd(run_dir, upgrade):
+    """Write the XDMF sidecars of a run for ParaView and VisIt: snap_NNNNNN.xmf beside each
+    particle snapshot, grid_NNNNNN.xmf beside each grid file, and particles.xmf and grids.xmf,
+    the whole run as one time series. New runs get the per-file sidecars as they write."""
+    from stages.io.run_sidecars import write_run_sidecars
+
+    written = write_run_sidecars(run_dir, upgrade=upgrade)
+    click.echo(f"wrote {len(written)} XDMF files in {run_dir}")

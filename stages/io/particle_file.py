@@ -10,15 +10,31 @@ Layout (code units, c = 1):
     /eos         attrs name, kind, parameters (JSON)
     /box         attrs lo (3,), hi (3,), periodic (axes)
     /provenance  attrs package_version, command_line, git_commit, created_utc
+A snapshot gets an XDMF sidecar snap_NNNNNN.xmf beside it (stages.io.xdmf) for ParaView and
+VisIt, with the units of FIELD_UNITS.
 """
+
+from pathlib import Path
 
 import h5py
 import numpy as np
 
 from stages.io.common import FileFormatError, atomic_output, open_checked, write_header
+from stages.io.xdmf import particles_element, write_xdmf
+from stages.physics import units as u
 
 FORMAT = "sphincs-particles"
 VERSION = 1
+_LENGTH = f"Msun ({u.LENGTH_KM:.7g} km)"
+_DENSITY = f"Msun^-2 ({u.DENSITY_CGS:.4g} g/cm^3 of baryon rest mass)"
+FIELD_UNITS = {  # per-particle datasets (code units, G = c = Msun = 1)
+    "position": _LENGTH, "smoothing_length": _LENGTH, "velocity": "c (coordinate velocity)",
+    "baryon_number": "Msun of baryon rest mass", "density": _DENSITY + ", rest frame",
+    "N_star": _DENSITY + ", computing frame", "specific_internal_energy": "c^2",
+    "pressure": f"Msun^-2 ({u.PRESSURE_CGS:.4g} dyn/cm^2)", "lorentz_factor": "1",
+    "S": "c (canonical momentum per baryon)", "e_hat": "c^2 (canonical energy per baryon)",
+    "lapse": "1", "id": "1", "dissipation": "1", "mesh_level": "1", "div_r": "1", "surface": "1",
+}
 REQUIRED = ("position", "velocity", "baryon_number", "density", "specific_internal_energy",
             "pressure", "id")
 
@@ -41,6 +57,26 @@ def write_particles(path, kind, arrays, eos_attrs, box, time=0.0, step=0, attrs=
             b = h5.create_group("box")
             b.attrs["lo"], b.attrs["hi"] = np.asarray(box[0]), np.asarray(box[1])
             b.attrs["periodic"] = np.asarray(box[2], dtype=np.int64)
+    if kind == "snapshot":
+        write_xdmf(_sidecar(path), [particles_element(
+            Path(path).name, Path(path).stem, time,
+            {k: (np.shape(v), np.asarray(v).dtype) for k, v in arrays.items()}, FIELD_UNITS)])
+
+
+def write_sidecar(path):
+    """The XDMF sidecar of an existing snapshot (for runs written before sidecars existed)."""
+    with open_checked(path, FORMAT, (VERSION,)) as h5:
+        datasets = {k: (v.shape, v.dtype) for k, v in h5.items() if isinstance(v, h5py.Dataset)}
+        time = float(h5.attrs.get("time", 0.0))
+    if "position" not in datasets:
+        raise FileFormatError(f"{path} is a damaged particle file: position missing")
+    element = particles_element(Path(path).name, Path(path).stem, time, datasets, FIELD_UNITS)
+    write_xdmf(_sidecar(path), [element])
+    return element
+
+
+def _sidecar(path):
+    return Path(path).with_suffix(".xmf")
 
 
 def read_particles(path, kinds=("initial", "snapshot", "checkpoint")):

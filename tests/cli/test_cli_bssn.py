@@ -35,7 +35,7 @@ def test_gauge_wave_outputs_and_convergence(tmp_path):
     # snapshots are grid files xarray opens per level, with coordinates and the constraint
     with xr.open_dataset(tmp_path / "run_12" / "grid_000000.nc", group="level_00") as ds:
         assert {"W", "alpha", "H"} <= set(ds) and ds["x"].attrs["units"].startswith("Msun")
-        assert ds["alpha"].shape == (20, 12, 12)
+        assert ds["alpha"].sizes == {"z": 12, "y": 12, "x": 20}
     with xr.open_dataset(tmp_path / "run_12" / "diagnostics.nc") as ds:
         assert {"H_L2", "M_L2", "G_L2", "min_lapse", "solution_error"} <= set(ds)
         assert ds["time"].values[-1] == pytest.approx(0.125)
