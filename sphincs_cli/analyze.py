@@ -650,3 +650,45 @@ def xdmf_cmd(run_dir, upgrade):
 
     written = write_run_sidecars(run_dir, upgrade=upgrade)
     click.echo(f"wrote {len(written)} XDMF files in {run_dir}")
+
+
+@main.command("render")
+@click.argument("run", type=click.Path())
+@click.option("--quantity", default="density", show_default=True,
+              help="any per-particle field of the snapshots (density, N_star, pressure, "
+                   "specific_internal_energy, lorentz_factor, vx, ...).")
+@click.option("--plane", type=click.Choice(["xy", "xz", "yz"]), default="xy", show_default=True)
+@click.option("--slice/--column", "is_slice", default=True,
+              help="the field on the plane through the origin (default), or its integral "
+                   "along the normal (the column of N_star integrates to the baryon mass).")
+@click.option("--times", default=None,
+              help="snapshot times, 'T,T,...' in code units or e.g. '0.5 ms,1 ms' (the nearest "
+                   "snapshots; default: the last for --out, all for --movie).")
+@click.option("--out", type=click.Path(dir_okay=False), default=None,
+              help="write the image (PNG); NAME_snap_NNNNNN.png for several times.")
+@click.option("--movie", type=click.Path(dir_okay=False), default=None,
+              help="write a movie over the snapshots (.mp4 or .gif).")
+@click.option("--log", is_flag=True, help="logarithmic colour scale (6 decades at most).")
+@click.option("--horizon", is_flag=True,
+              help="draw the apparent horizon recorded by the run (its mean coordinate radius).")
+@click.option("--pixels", type=click.IntRange(min=16, max=4096), default=400, show_default=True)
+@click.option("--half-width", default=None,
+              help="the image spans +-this about the origin, code units or e.g. '20 km' "
+                   "(default: every particle's kernel support).")
+@guarded
+def render_cmd(run, quantity, plane, is_slice, times, out, movie, log, horizon, pixels,
+               half_width):
+    """SPH-interpolated images of a particle field with the particles' own kernel and smoothing
+    lengths (sarracen), colour bar with units, time stamp and, with --horizon, the apparent
+    horizon; a movie over the snapshots (imageio). RUN is a run directory or one snapshot."""
+    from stages.analyze.render import render_run
+    from stages.physics.units import parse_length, parse_time
+
+    picked = None if times is None else [parse_time(t) for t in times.split(",") if t.strip()]
+    if picked is None and movie is None:
+        picked = [float("inf")]  # the last snapshot
+    written = render_run(run, quantity, plane, "slice" if is_slice else "column", picked, out,
+                         movie, log, horizon, pixels,
+                         None if half_width is None else parse_length(half_width))
+    for path in written:
+        click.echo(f"wrote {path}")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stages.analyze.horizons import horizons_report
+from stages.analyze.horizons import horizon_near, horizons_report, read_horizon_record
 from stages.errors import UserInputError
 from stages.io.particle_file import read_particles
 from stages.io.star_file import read_star
@@ -141,8 +141,7 @@ def plot_collapse(run_dir, path, n_panels=4):
     if not snaps:
         raise UserInputError(f"{run_dir} holds no snapshots")
     R = read_star(run / "star.h5")["tov"]["R_iso"]
-    diag = run / "diagnostics.nc"
-    hz = read_timeseries(diag, "horizons") if has_group(diag, "horizons") else None
+    hz = read_horizon_record(run)
     picks = _panels(snaps, hz, n_panels)
     fig, axes = plt.subplots(1, len(picks), figsize=(3.6 * len(picks), 3.6), squeeze=False)
     for ax, snap in zip(axes[0], picks, strict=True):
@@ -153,11 +152,9 @@ def plot_collapse(run_dir, path, n_panels=4):
         sc = ax.scatter(x[fluid, 0], x[fluid, 1], c=np.log10(rho[fluid]), s=4, cmap="viridis")
         ax.scatter(x[cut & ~fluid, 0], x[cut & ~fluid, 1], s=4, color="black")
         t = float(attrs["time"])
-        if hz is not None:
-            near = (np.abs(hz["time"].values - t) <= 2.0) & (hz["found"].values > 0.5)
-            if near.any():
-                r_h = float(hz["radius_mean"].values[near][-1])
-                ax.add_patch(plt.Circle((0, 0), r_h, fill=False, color="red", lw=1.5))
+        found = horizon_near(hz, t)
+        if found is not None:
+            ax.add_patch(plt.Circle((0, 0), found[1], fill=False, color="red", lw=1.5))
         ax.set_aspect("equal")
         ax.set_xlim(-1.2 * R, 1.2 * R)
         ax.set_ylim(-1.2 * R, 1.2 * R)

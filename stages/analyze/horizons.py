@@ -34,6 +34,25 @@ def horizons_report(run_dir):
             "series": {"time": [float(v) for v in t], **series}}
 
 
+def horizon_near(record, t, window=2.0):
+    """(centre (3,), mean coordinate radius) of the last horizon found within `window` of time
+    t in a run's horizon record (the group read by read_timeseries), or None."""
+    if record is None:
+        return None
+    near = (np.abs(record["time"].values - t) <= window) & (record["found"].values > 0.5)
+    if not near.any():
+        return None
+    i = int(np.flatnonzero(near)[-1])
+    centre = np.array([float(record[f"centre_{a}"].values[i]) for a in "xyz"])
+    return centre, float(record["radius_mean"].values[i])
+
+
+def read_horizon_record(run_dir):
+    """The run's horizon record (diagnostics.nc, group "horizons"), or None without one."""
+    path = Path(run_dir) / "diagnostics.nc"
+    return read_timeseries(path, GROUP) if path.exists() and has_group(path, GROUP) else None
+
+
 def plot_horizons(report, path):
     from stages.analyze.plots import plt
     from stages.io.figures import save_figure

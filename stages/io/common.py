@@ -33,7 +33,8 @@ def atomic_output(path):
     path = Path(path)
     if path.parent and not path.parent.exists():
         raise FileFormatError(f"cannot write {path}: the directory {path.parent} does not exist")
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")  # writers that go by
+    # the suffix (ffmpeg, imageio) still see it
     try:
         yield tmp
         os.replace(tmp, path)

@@ -75,6 +75,12 @@ def write_sidecar(path):
     return element
 
 
+def snapshot_time(path):
+    """The time attribute of a particle file, without reading its datasets."""
+    with open_checked(path, FORMAT, (VERSION,)) as h5:
+        return float(h5.attrs.get("time", 0.0))
+
+
 def _sidecar(path):
     return Path(path).with_suffix(".xmf")
 
