@@ -31,12 +31,15 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
     OVERRIDES are 'table.key=value' pairs applied to the scene, e.g. hydro.neighbours=100
     scene.t_end=0.2. Scenes available now: spacetime = "minkowski" (special-relativistic
     SPH in a periodic box; no mesh is built), spacetime = "cowling" (GR-SPH in the frozen
-    metric of a TOV star, interpolated from the mesh to the particles; never evolved) and
+    metric of a TOV star, interpolated from the mesh to the particles; never evolved),
     spacetime = "bssn" with a [vacuum] table (the metric alone, evolved by BSSN on the nested
-    mesh: noise, plane waves, a puncture; needs no --initial).
+    mesh: noise, plane waves, a puncture; needs no --initial), and spacetime = "bssn" with a
+    star file as --initial (particles and metric coupled both ways; with [collapse] and
+    [horizons] a collapse to a black hole). Star scenes report their progress in ms.
     """
     from stages.errors import UserInputError
     from stages.io.scene import check_scene, load_scene
+    from stages.physics.units import code_to_ms
 
     if check_config:
         click.echo(check_scene(scene_file, overrides))
@@ -48,9 +51,14 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
                              f"{scene['scene']['spacetime']}")
     out = Path(outdir)
     progress = Progress("t")
+    star = not vacuum and scene["scene"]["spacetime"] in ("cowling", "bssn")
 
     def report(t, t_end, step, wall):
-        progress.fraction(t / t_end, f"t = {t:.4g} / {t_end:.4g}, step {step}")
+        if star:  # a star's time reads in ms; a shock tube's and a vacuum metric's in code units
+            text = f"t = {code_to_ms(t):.4g} / {code_to_ms(t_end):.4g} ms"
+        else:
+            text = f"t = {t:.4g} / {t_end:.4g}"
+        progress.fraction(t / t_end, f"{text}, step {step}")
 
     if vacuum:
         _evolve_vacuum(scene, initial, out, restart, force, progress, report)
@@ -70,7 +78,7 @@ def main(scene_file, overrides, initial, grid, outdir, restart, force, check_con
         for old in [*out.glob("snap_*.h5"), ckpt, out / "diagnostics.nc", out / "star.h5",
                     out / "spacetime.nc", out / "metric.nc"]:
             old.unlink(missing_ok=True)  # --force: no snapshot of an earlier run may remain
-    _run_to_end(run, ckpt, out, progress, lambda: (run.state.t, run.state.step))
+    _run_to_end(run, ckpt, out, progress, lambda: (run.state.t, run.state.step), star)
 
 
 def _evolve_vacuum(scene, initial, out, restart, force, progress, report):
@@ -95,9 +103,10 @@ def _evolve_vacuum(scene, initial, out, restart, force, progress, report):
     _run_to_end(run, ckpt, out, progress, lambda: (run.t, run.step_count))
 
 
-def _run_to_end(run, ckpt, out, progress, position):
+def _run_to_end(run, ckpt, out, progress, position, star=False):
     """Run to the scene's end; a failure stops with exit 3 and the checkpoint's name."""
     from stages.errors import SimulationError
+    from stages.physics.units import code_to_ms
 
     try:
         run.run()
@@ -109,7 +118,8 @@ def _run_to_end(run, ckpt, out, progress, position):
     t, steps = position()
     if getattr(run, "ended", None):
         click.echo(f"ended early: {run.ended}")
-    click.echo(f"reached t = {t:.6g} after {steps} steps in {run.wall:.1f} s; run directory {out}")
+    when = f"{t:.6g} ({code_to_ms(t):.4g} ms)" if star else f"{t:.6g}"
+    click.echo(f"reached t = {when} after {steps} steps in {run.wall:.1f} s; run directory {out}")
 
 
 def run_class(scene):

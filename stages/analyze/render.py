@@ -132,6 +132,9 @@ def render_run(run, quantity, plane="xy", mode="slice", times=None, out=None, mo
         raise UserInputError("give --out image.png or --movie movie.mp4 (or .gif)")
     if movie is not None and Path(movie).suffix.lower() not in (".mp4", ".gif"):
         raise UserInputError(f"--movie must end in .mp4 or .gif (got {movie})")
+    need("sarracen.interpolate", "viz", "rendering")  # before any snapshot is read
+    if movie is not None:
+        need("imageio.v2", "viz", "a movie")
     record = None
     if horizon:
         base = Path(run) if Path(run).is_dir() else Path(run).parent

@@ -31,8 +31,11 @@ def test_evolve_with_and_without_grid_file(star, tmp_path):
     out = tmp_path / "run"
     r = invoke(evolve, [SCENE, *SMALL, "--initial", str(star), "--out", str(out)])
     assert r.exit_code == 0, r.output
+    # a star's progress reads in ms: t_end = 3 M is 0.01478 ms (3 x 4.925491 us)
+    assert "/ 0.01478 ms, step" in r.output and "(0.01478 ms) after" in r.output
     with h5py.File(out / "snap_000000.h5") as h5:
         assert {"lapse", "mesh_level", "lorentz_factor", "div_r", "surface"} <= set(h5)
+    assert (out / "snap_000000.xmf").is_file()  # the ParaView sidecar comes with the snapshot
     with h5py.File(star) as h5:
         alpha_c = h5["tov/alpha"][0]
     with h5py.File(out / "snap_000000.h5") as h5:
@@ -70,3 +73,10 @@ def test_refusals(star, tmp_path):
     r = invoke(evolve, [SCENE, *SMALL, "scene.spacetime=bssn", "--initial", str(star),
                         "--out", str(tmp_path / "a"), "--restart"])
     assert r.exit_code == 2 and "no checkpoint to restart from" in r.output
+
+
+def test_help_lists_every_kind_of_scene():
+    text = " ".join(invoke(evolve, ["--help"]).output.split())
+    for kind in ('"minkowski"', '"cowling"', '"bssn" with a [vacuum] table',
+                 '"bssn" with a star file as --initial'):
+        assert kind in text
