@@ -426,11 +426,12 @@ def collapse_cmd(run_dir, plot, as_json):
 
 
 @main.command("gw")
-@click.argument("run_dir", type=click.Path(file_okay=False))
-@click.option("--source", type=click.Choice(["psi4", "quadrupole"]), default="psi4",
-              show_default=True,
-              help="psi4 modes of a bssn run's [gw] extraction, or the particle quadrupole "
-                   "formula (\"quadrupole\" in output.diagnostics).")
+@click.argument("run_dir", metavar="RUN", type=click.Path())
+@click.option("--source", type=click.Choice(["psi4", "quadrupole", "lvk"]), default=None,
+              help="psi4 modes of a bssn run's [gw] extraction (the default for a run "
+                   "directory), the particle quadrupole formula (\"quadrupole\" in "
+                   "output.diagnostics), or the modes of an LVK NR-injection file (the default "
+                   "when RUN is a file).")
 @click.option("--extrapolate", type=click.Choice(["nakano", "polynomial", "none"]), default=None,
               help="to null infinity: Nakano et al. 2015 at one radius (default), a polynomial "
                    "in 1/R over all radii (>= 3 spanning 2x), or none (r h at one radius).")
@@ -454,18 +455,26 @@ def collapse_cmd(run_dir, plot, as_json):
               help="source distance for the dimensionless strain h = (r h)/D, e.g. '40 Mpc'.")
 @click.option("--out", type=click.Path(dir_okay=False), default=None,
               help="write the strain modes and h+, hx (NetCDF).")
+@click.option("--lvk", type=click.Path(dir_okay=False), default=None,
+              help="write the strain modes as an LVK NR-injection file (HDF5, format 2) for "
+                   "lalsimulation, in units of the run's mass (--mass; 1 Msun without one).")
+@click.option("--mass-ratio", type=float, default=1.0, show_default=True,
+              help="m1/m2 >= 1 of the --lvk file's two objects (lalsimulation requires the "
+                   "requested masses to match it).")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
               help="write r h+ and r hx, the mode amplitudes and frequencies (PNG).")
 @click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
 @guarded
 def gw_cmd(run_dir, source, extrapolate, radius, omega0, f_cut, theta, phi, modes_text, mass,
-           distance, out, plot, as_json):
+           distance, out, lvk, mass_ratio, plot, as_json):
     """Gravitational waves of a run: the strain modes r h^{lm} at null infinity (from psi4 by
     fixed-frequency integration and extrapolation, or from the quadrupole formula), h+ and hx
     for an observer, peak amplitude, frequencies (1/Msun and kHz), radiated energy, and the
     error estimates of the cut-off and the extrapolation. Conventions: psi4 = d2/dt2 (h+ - i hx),
     h+ - i hx = sum h^{lm} -2Y_lm (LAL), omega = -d phase/dt (2 Omega for the (2,2) mode of a
-    binary rotating about +z)."""
+    binary rotating about +z). RUN is a run directory or an LVK NR-injection file."""
+    from pathlib import Path
+
     from stages.analyze.gw_report import gw_analysis
     from stages.errors import UserInputError
     from stages.physics.units import parse_angular_frequency, parse_length
@@ -474,12 +483,20 @@ def gw_cmd(run_dir, source, extrapolate, radius, omega0, f_cut, theta, phi, mode
         raise UserInputError("give --omega0 or --f-cut, not both")
     if f_cut is not None and not 0.0 < f_cut < 1.0:
         raise UserInputError(f"--f-cut must lie between 0 and 1 (got {f_cut:g})")
+    if source is None:
+        source = "lvk" if Path(run_dir).is_file() else "psi4"
     result = gw_analysis(
         run_dir, source=source, extrapolate=extrapolate, radius=radius,
         omega0=None if omega0 is None else parse_angular_frequency(omega0),
         f_cut=DEFAULT_F_CUT if f_cut is None else f_cut, theta=theta, phi=phi,
         modes=_parse_modes(modes_text), mass=mass,
         distance=None if distance is None else _positive_distance(parse_length(distance)))
+    record = None
+    if lvk:  # before any file is written: a bad --mass-ratio writes nothing
+        from stages.analyze.lvk import lvk_record
+
+        objects = ("NS", "NS") if (Path(run_dir) / "star.h5").is_file() else ("none", "none")
+        record = lvk_record(result, mass_ratio, Path(run_dir).name, objects)
     if out:
         import numpy as np
 
@@ -488,6 +505,10 @@ def gw_cmd(run_dir, source, extrapolate, radius, omega0, f_cut, theta, phi, mode
         write_strain(out, result.t, [(h.l, h.m) for h in result.strain],
                      np.stack([h.values for h in result.strain], axis=-1),
                      (result.h_plus, result.h_cross), result.attrs, result.at_distance)
+    if record is not None:
+        from stages.io.lvk_file import write_lvk
+
+        write_lvk(lvk, record)
     if plot:
         from stages.analyze.plots import gw_figure
         from stages.io.figures import save_figure
@@ -613,3 +634,61 @@ def _print_ejecta(rep):
     for t, tm, mg, mb, ve in zip(s["time"], s["time_ms"], s["M_ej_geodesic"],
                                  s["M_ej_bernoulli"], s["v_ej_mean"], strict=True):
         click.echo(f"{t:12.6g} {tm:10.4g} {mg:12.6g} {mb:12.6g} {num(ve, '.4f'):>8}")
+
+
+@main.command("xdmf")
+@click.argument("run_dir", metavar="RUN", type=click.Path(file_okay=False))
+@click.option("--upgrade", is_flag=True,
+              help="first rewrite grid files of format version 1 (z varying fastest, which "
+                   "XDMF cannot describe) in version 2; the values stay the same.")
+@guarded
+def xdmf_cmd(run_dir, upgrade):
+    """Write the XDMF sidecars of a run for ParaView and VisIt: snap_NNNNNN.xmf beside each
+    particle snapshot, grid_NNNNNN.xmf beside each grid file, and particles.xmf and grids.xmf,
+    the whole run as one time series. New runs get the per-file sidecars as they write."""
+    from stages.io.run_sidecars import write_run_sidecars
+
+    written = write_run_sidecars(run_dir, upgrade=upgrade)
+    click.echo(f"wrote {len(written)} XDMF files in {run_dir}")
+
+
+@main.command("render")
+@click.argument("run", type=click.Path())
+@click.option("--quantity", default="density", show_default=True,
+              help="any per-particle field of the snapshots (density, N_star, pressure, "
+                   "specific_internal_energy, lorentz_factor, vx, ...).")
+@click.option("--plane", type=click.Choice(["xy", "xz", "yz"]), default="xy", show_default=True)
+@click.option("--slice/--column", "is_slice", default=True,
+              help="the field on the plane through the origin (default), or its integral "
+                   "along the normal (the column of N_star integrates to the baryon mass).")
+@click.option("--times", default=None,
+              help="snapshot times, 'T,T,...' in code units or e.g. '0.5 ms,1 ms' (the nearest "
+                   "snapshots; default: the last for --out, all for --movie).")
+@click.option("--out", type=click.Path(dir_okay=False), default=None,
+              help="write the image (PNG); NAME_snap_NNNNNN.png for several times.")
+@click.option("--movie", type=click.Path(dir_okay=False), default=None,
+              help="write a movie over the snapshots (.mp4 or .gif).")
+@click.option("--log", is_flag=True, help="logarithmic colour scale (6 decades at most).")
+@click.option("--horizon", is_flag=True,
+              help="draw the apparent horizon recorded by the run (its mean coordinate radius).")
+@click.option("--pixels", type=click.IntRange(min=16, max=4096), default=400, show_default=True)
+@click.option("--half-width", default=None,
+              help="the image spans +-this about the origin, code units or e.g. '20 km' "
+                   "(default: every particle's kernel support).")
+@guarded
+def render_cmd(run, quantity, plane, is_slice, times, out, movie, log, horizon, pixels,
+               half_width):
+    """SPH-interpolated images of a particle field with the particles' own kernel and smoothing
+    lengths (sarracen), colour bar with units, time stamp and, with --horizon, the apparent
+    horizon; a movie over the snapshots (imageio). RUN is a run directory or one snapshot."""
+    from stages.analyze.render import render_run
+    from stages.physics.units import parse_length, parse_time
+
+    picked = None if times is None else [parse_time(t) for t in times.split(",") if t.strip()]
+    if picked is None and movie is None:
+        picked = [float("inf")]  # the last snapshot
+    written = render_run(run, quantity, plane, "slice" if is_slice else "column", picked, out,
+                         movie, log, horizon, pixels,
+                         None if half_width is None else parse_length(half_width))
+    for path in written:
+        click.echo(f"wrote {path}")
