@@ -4,7 +4,9 @@ interpolated with the particles' own kernel and smoothing lengths by sarracen
 
   * slice: A(x) = sum_b (nu_b/N*_b) A_b W(x - x_b, h_b) / sum_b (nu_b/N*_b) W(x - x_b, h_b) on
     the plane through the origin (sarracen's normalised cross section, exact for a constant
-    field and free of the deficit at a free surface that the plain sum has).
+    field and free of the deficit at a free surface that the plain sum has), and vacuum (0)
+    where the plain sum of the weights is below 1/2: the normalised sum would carry the
+    outermost particles' values out to their kernels' reach, 2h beyond the surface.
   * column: int A dz = sum_b (nu_b/N*_b) A_b int W dz along the axis normal to the plane, not
     normalised, so that the column of N_star integrates over the image to the baryon mass
     sum nu (the pixel quadrature is the only error).
@@ -30,6 +32,7 @@ from stages.physics import units
 PLANES = {"xy": ("x", "y", "z"), "xz": ("x", "z", "y"), "yz": ("y", "z", "x")}
 MODES = ("slice", "column")
 FPS = 8
+SURFACE_WEIGHT = 0.5  # a slice pixel with less kernel weight lies outside the particles' surface
 
 
 def default_half_width(sdf, plane):
@@ -63,6 +66,11 @@ def image(sdf, quantity, plane="xy", mode="slice", half_width=None, pixels=400):
         with np.errstate(invalid="ignore"):  # 0/0 where no kernel reaches: sarracen gives 0
             img = interpolate.interpolate_3d_cross(sdf, quantity, z=c, z_slice=0.0,
                                                    normalize=True, **common)
+            sdf["_unity"] = 1.0  # the plain sum of V_b W_b: 1 inside, 1/2 at a flat surface
+            weight = interpolate.interpolate_3d_cross(sdf, "_unity", z=c, z_slice=0.0,
+                                                      normalize=False, **common)
+            sdf.drop(columns="_unity", inplace=True)
+        img = np.where(np.asarray(weight) >= SURFACE_WEIGHT, img, 0.0)
     return np.asarray(img), L
 
 

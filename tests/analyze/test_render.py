@@ -89,7 +89,8 @@ def test_column_of_n_star_integrates_to_the_baryon_mass(run, star):
 
 def test_slice_is_the_sph_interpolant_of_our_particles(run, star):
     """Every pixel of a slice is sum_b V_b n_b W_b / sum_b V_b W_b (V = nu/N*, W with h_b of
-    our kernel) at the pixel's centre, summed here by brute force: to 1e-12."""
+    our kernel) at the pixel's centre, and 0 where sum_b V_b W_b < 1/2 (beyond the particles'
+    surface), summed here by brute force: to 1e-12."""
     _, p = star
     sdf = read_frame(run / "snap_000000.h5")
     img, L = render.image(sdf, "density", "xz", "slice", half_width=6.0, pixels=24)
@@ -98,7 +99,10 @@ def test_slice_is_the_sph_interpolant_of_our_particles(run, star):
     pixels = np.stack([X, np.zeros_like(X), Z], axis=1)
     d = np.linalg.norm(pixels[:, None, :] - p["position"][None, :, :], axis=2)
     W = w_array(d, p["smoothing_length"][None, :], "wendland_c2") * (p["baryon_number"] / p["N_star"])
-    np.testing.assert_allclose(img.ravel(), W @ p["density"] / W.sum(axis=1), rtol=1e-12)
+    inside = W.sum(axis=1) >= 0.5
+    assert 0 < np.count_nonzero(~inside) < inside.size  # the image reaches beyond the surface
+    np.testing.assert_allclose(img.ravel(), np.where(inside, W @ p["density"] / W.sum(axis=1), 0.0),
+                               rtol=1e-12)
 
 
 def slice_error(star, particles, pixels=80):
