@@ -8,7 +8,8 @@ export PATH := $(BIN):$(PATH)
 .PHONY: demo demo-shocktube demo-cowling demo-gw tov-star tov-particles shocktube stress bench bench-tov bench-apm bench-sph \
 	tov-cowling cowling-stress bench-cowling bench-coupled \
 	bssn-robust bssn-linear-wave bssn-gauge-wave bssn-puncture bench-bssn bench-bns gw-teukolsky \
-	bns-lorene-reference tov-dynamic tov-dynamic-subcycled apm-transient tov-unstable tov-collapse tov-migration
+	bns-lorene-reference tov-dynamic tov-dynamic-subcycled apm-transient tov-unstable tov-collapse tov-migration \
+	bns-merger
 
 # The most complete pipeline that works today: the standard test star (Font et al. 2002),
 # 1e5 APM particles on it, the SLy mass-radius sequence, the special-relativistic shock
@@ -240,6 +241,26 @@ apm-transient:
 	done
 	python scripts/apm_transient.py results/apm-transient.json \
 	  $(foreach r,$(APT_RUNS),$(firstword $(subst :, ,$(r))):$(APT_DIR)/star_$(firstword $(subst :, ,$(r))).h5:$(APT_DIR)/run_$(firstword $(subst :, ,$(r))):$(APT_DIR)/wall_$(firstword $(subst :, ,$(r))).txt)
+
+# A binary neutron-star merger (issue 19): the LORENE reference binary (45 km, 17x13x12, the rule
+# of bns-lorene-reference), BNS_RES particles placed by the APM at 300 neighbours with the grid
+# file on the scene's mesh, then scenes/bns-merger.toml evolved to BNS_T in restartable pieces:
+# a run that has a checkpoint continues from it, and wall.txt collects the wall time of each
+# piece. BNS_EXTRA adds scene overrides.
+BNS_RES ?= 20000
+BNS_T ?= 12 ms
+BNS_EXTRA ?=
+BNS_DIR = $(OUT)/bns-merger
+BNS_LORENE = $(OUT)/bns-ref/45_17.lorene/resu.d
+bns-merger: $(OUT)/bns-ref/45_17.json
+	for n in $(BNS_RES); do d=$(BNS_DIR)/$$n; mkdir -p $$d; \
+	  { [ -f $$d/bns.h5 ] || sphincs-id bns --lorene $(BNS_LORENE) --particles $$n \
+	      --neighbours 300 --equatorial-symmetry --levels 6 --points 64 --outer 832 \
+	      --symmetry bitant --json -o $$d/bns.h5 > $$d/id.json; } && \
+	  /usr/bin/env time -a -f %e -o $$d/wall.txt sphincs-evolve scenes/bns-merger.toml \
+	    $$( [ -f $$d/run/checkpoint.h5 ] && echo --restart || echo --initial $$d/bns.h5 ) \
+	    --out $$d/run scene.t_end="$(BNS_T)" $(BNS_EXTRA) || exit 1; \
+	done
 
 # Collapse of the unstable star (issue 18): scenes/tov-collapse.toml at two resolutions
 # (particles:points per level), each run to its end (every particle swallowed, or

@@ -69,7 +69,7 @@ def image(sdf, quantity, plane="xy", mode="slice", half_width=None, pixels=400):
             sdf["_unity"] = 1.0  # the plain sum of V_b W_b: 1 inside, 1/2 at a flat surface
             weight = interpolate.interpolate_3d_cross(sdf, "_unity", z=c, z_slice=0.0,
                                                       normalize=False, **common)
-            sdf.drop(columns="_unity", inplace=True)
+            del sdf["_unity"]
         img = np.where(np.asarray(weight) >= SURFACE_WEIGHT, img, 0.0)
     return np.asarray(img), L
 

@@ -43,11 +43,14 @@ import numpy as np
 
 from stages.coupling.tmunu import map_to_mesh, mesh_sources, particle_tmunu, vacuum_counts
 from stages.errors import SimulationError, UserInputError
-from stages.evolve.driver import Run
+from stages.evolve import binary_start
+from stages.evolve.driver import Run, _check_cold_eos
 from stages.evolve.geodesic_particles import GeodesicParticles, hand_over
 from stages.evolve.removal import SwallowedAccount
 from stages.evolve.run_common import HorizonRecord, Psi4Record, RowSchedule
+from stages.evolve.star_start import fluid_state
 from stages.evolve.vacuum_driver import bssn_params
+from stages.initial_data import bns
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.spacetime import bssn_diagnostics as bd
@@ -55,6 +58,7 @@ from stages.spacetime import bssn_vars as bv
 from stages.spacetime.bssn_evolution import PARITY, BSSNEvolution
 from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.fd import reach
+from stages.spacetime.mesh import MeshLayout
 from stages.spacetime.refinement import add_finest_level, drop_finest_level, restrict
 from stages.spacetime.rk import TABLEAUX, ssp_update
 from stages.spacetime.subcycling import BergerOliger
@@ -83,10 +87,10 @@ class CoupledRun(Run):
         self._composite = None  # the mesh at the particles' time for a row, when subcycled
         self.psi4 = None
         if "gw" in scene:
-            surface = float(star["tov"]["R_iso"])
+            surface, what = matter_radius(star)
             if min(scene["gw"]["radii"]) <= surface:
-                raise UserInputError(f"gw.radii must lie outside the star (R = {surface:.4g} in "
-                                     f"isotropic coordinates): psi4 is the vacuum Weyl scalar")
+                raise UserInputError(f"gw.radii must lie outside the matter ({what} {surface:.4g}"
+                                     f"): psi4 is the vacuum Weyl scalar")
             self.psi4 = Psi4Record(scene, self.layout, self.bssn.params.fd_order)
         self.horizons = (HorizonRecord(scene["horizons"], self.layout)
                          if "horizons" in scene else None)
@@ -110,6 +114,37 @@ class CoupledRun(Run):
     @property
     def u(self):
         return self.spacetime.u
+
+    @classmethod
+    def from_initial(cls, scene, path, outdir, progress=None, grid=None):
+        if not binary_start.is_binary_file(path):
+            return super().from_initial(scene, path, outdir, progress, grid)
+        if grid is not None:
+            raise UserInputError("--grid gives the frozen metric of a cowling scene; a binary "
+                                 "takes its metric from its own grid file or LORENE solution")
+        return cls._from_binary(scene, path, outdir, progress)
+
+    @classmethod
+    def _from_binary(cls, scene, path, outdir, progress):
+        """A LORENE binary's particles and metric (stages.evolve.binary_start)."""
+        arrays, eos_attrs, attrs = binary_start.read_binary_particles(path)
+        _check_cold_eos(scene, eos_attrs, path)
+        layout = MeshLayout.from_scene(scene["grid"])
+        x = np.ascontiguousarray(arrays["position"], dtype=np.float64)
+        v, nu = arrays["velocity"], arrays["baryon_number"]
+        binary_start.check_symmetry(layout, x, v, nu, path)
+        binary_start.check_fits(layout, x, arrays["smoothing_length"], path)
+        data, gattrs = binary_start.binary_metric(layout, attrs, path)
+        record = binary_start.binary_record(eos_attrs, attrs, gattrs, arrays)
+        params = bssn_params(scene)
+        u = bns.bssn_levels(layout, data, params.fd_order)
+        BSSNEvolution(layout, params).finish_substep(u)
+        lo = np.full(3, -layout.outer)
+        run = cls(scene, None, (lo, -lo, ()), outdir, progress=progress,
+                  spacetime=EvolvingSpacetime(layout, u), star=record)
+        run.state = fluid_state(x, nu, v, run.system.metric_at(x), arrays, run.system,
+                                run.params)
+        return run
 
     @classmethod
     def _spacetime_for(cls, scene, star, layout, record, grid):
@@ -477,6 +512,13 @@ class CoupledRun(Run):
             raise UserInputError(f"{path} does not hold the BSSN state of the particle "
                                  f"checkpoint at t = {t:.6g}; the run cannot be restarted")
         return EvolvingSpacetime(layout, np.ascontiguousarray(u))
+
+
+def matter_radius(star):
+    """(radius, what it is) beyond which a run's initial data are vacuum."""
+    if "binary" in star:
+        return float(star["binary"]["matter_radius"]), "the particles' supports reach r ="
+    return float(star["tov"]["R_iso"]), "the star's isotropic radius R ="
 
 
 def _refinement(scene):

@@ -7,8 +7,8 @@ step (each evaluation folds a copy into the periodic box), so the stage combinat
 images. The dissipation parameters are steered once per step from the stage-0 primitives.
 
 Run directory: scene.toml (the resolved scene), snap_NNNNNN.h5, diagnostics.nc, checkpoint.h5;
-a mesh scene adds star.h5 (the background star, no particles) and spacetime.nc (the metric on
-the mesh), from which a restart rebuilds the spacetime.
+a mesh scene adds star.h5 (the background star, no particles; binary.h5 for a binary) and
+spacetime.nc (the metric on the mesh), from which a restart rebuilds the spacetime.
 A step whose con2prim fails, or that produces a non-finite or non-positive density or pressure,
 stops the run: the checkpoint then holds the last good state and the error says what happened.
 """
@@ -21,12 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from stages.errors import UserInputError
+from stages.evolve.binary_start import is_binary_file, orbit_row
 from stages.evolve.con2prim import prim_to_cons
 from stages.evolve.gr_system import GRHydro
 from stages.evolve.run_common import check_same_physics, next_multiple
 from stages.evolve.sr_system import HydroParams, SimulationError, SRHydro, State
 from stages.evolve.star_start import star_state
 from stages.initial_data.tov import TOVStar
+from stages.io.binary_file import read_binary, write_binary
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.particle_file import read_particles, write_particles
 from stages.io.scene import dump_scene
@@ -81,7 +83,7 @@ class Run:
             axes = ()
             # beyond the mesh, the monopole of the star's ADM mass (stages.spacetime.monopole)
             self.system = GRHydro(self.eos, self.params, spacetime,
-                                  exterior_mass=float(star["tov"]["M"]))
+                                  exterior_mass=background_mass(star))
         self.box = (lo, hi, axes)
         self.diagnostics = set(scene["output"]["diagnostics"])
         self.state = state
@@ -117,6 +119,9 @@ class Run:
     def _from_star(cls, scene, path, outdir, progress, grid):
         """A star in a frozen metric: the metric from the star's TOV solution on the scene's mesh,
         or from a grid file that must belong to the same star and hold the scene's levels."""
+        if is_binary_file(path):
+            raise UserInputError(f"{path} is a binary's particle file, which only a bssn scene "
+                                 f"evolves (scene.spacetime = 'bssn'), with its own metric")
         record = read_star(path)
         if not record["particles"]:
             raise UserInputError(f"{path} holds no particles; make them with sphincs-id tov "
@@ -158,7 +163,7 @@ class Run:
                            ("scene", "eos", "hydro", "domain", "grid"))
         spacetime = star = None
         if scene["scene"]["spacetime"] != "minkowski":
-            star = read_star(Path(outdir) / "star.h5")
+            star = read_background(Path(outdir))
             spacetime = cls._spacetime_at_checkpoint(Path(outdir), float(attrs["time"]))
         state = State(x=arrays["position"], S=arrays["S"], e=arrays["e_hat"],
                       K=arrays["dissipation"], nu=arrays["baryon_number"], ids=arrays["id"],
@@ -248,6 +253,8 @@ class Run:
                     "radius_999": float(np.quantile(r, 0.999)) if len(r) else float("nan")}
         if "quadrupole" in self.diagnostics:
             row |= quadrupole_row(s.nu, s.x, ev.v, (ev1.v - ev.v) / dt)
+        if "orbit" in self.diagnostics and self.star is not None and "binary" in self.star:
+            row |= orbit_row(s.ids, s.nu, s.x, self.star["binary"]["star1_particles"])
         if ev.metric is not None:
             row["min_lapse"] = _over(np.min, ev.metric.g[:, 0])
             row["particles_off_mesh"] = int(np.count_nonzero(ev.metric.level < 0))
@@ -307,10 +314,9 @@ class Run:
         (self.out / "scene.toml").write_text(dump_scene(self.scene))
         if self.state.step == 0:
             if self.spacetime is not None:  # what a restart and the analysis need
-                write_star(self.out / "star.h5", self.star)
+                identity = write_background(self.out, self.star)
                 sp = self.spacetime
-                write_grid(self.out / "spacetime.nc", sp.layout, ADM_FIELDS, sp.data,
-                           star_identity(self.star))
+                write_grid(self.out / "spacetime.nc", sp.layout, ADM_FIELDS, sp.data, identity)
             self.write_snapshot()
         next_snap = next_multiple(self.state.t, out["snapshot_every"])
         next_ckpt = next_multiple(self.state.t, out["checkpoint_every"])
@@ -337,6 +343,28 @@ class Run:
                 next_ckpt += out["checkpoint_every"]
         self.wall += time.perf_counter() - t0
         return self.state
+
+
+def background_mass(star):
+    """The mass whose monopole moves the particles beyond the mesh: the star's ADM mass, or
+    LORENE's for a binary (stages.evolve.binary_start)."""
+    return float(star["binary"]["M_adm"] if "binary" in star else star["tov"]["M"])
+
+
+def write_background(out, star):
+    """star.h5 (a star) or binary.h5 (a binary) in the run directory; returns the attributes
+    that tie the run's spacetime.nc to it."""
+    if "binary" in star:
+        write_binary(out / "binary.h5", star)
+        return {f"binary_{k}": v for k, v in star["binary"].items()}
+    write_star(out / "star.h5", star)
+    return star_identity(star)
+
+
+def read_background(out):
+    """The record write_background wrote."""
+    path = out / "binary.h5"
+    return read_binary(path) if path.exists() else read_star(out / "star.h5")
 
 
 def _over(f, a):
@@ -415,7 +443,8 @@ def _check_cold_eos(scene, eos_attrs, path):
     built with: the cold curves must agree."""
     star_eos = eos_from_attrs(eos_attrs)
     eos = scene_eos(scene)
-    if not np.array_equal(star_eos.table[2:], eos.table[2:]):
+    # to 1e-12: a LORENE binary's K comes out of a unit conversion, a scene's K is typed
+    if not np.allclose(star_eos.table[2:], eos.table[2:], rtol=1e-12, atol=0.0):
         raise UserInputError(f"{path} was built with the EOS {star_eos.kind} "
                              f"{eos_attrs.get('parameters')}, whose cold curve differs from the "
                              f"scene's {eos.kind} {eos.to_attrs()['parameters']}")

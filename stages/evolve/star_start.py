@@ -21,9 +21,8 @@ from stages.physics.metric import SYM
 
 
 def star_state(scene, star, particles, system, params):
-    """State at t = 0 and the metric at the particles."""
+    """State at t = 0 of the star's particles, perturbed as [perturbation] asks."""
     pert = scene["perturbation"]
-    eos = system.eos
     x = np.ascontiguousarray(particles["position"], dtype=np.float64)
     nu = particles["baryon_number"] * pert["density_scale"]
     pm = system.metric_at(x)
@@ -36,6 +35,15 @@ def star_state(scene, star, particles, system, params):
     with np.errstate(invalid="ignore", divide="ignore"):
         radial = np.where(r[:, None] > 0, x / r[:, None], 0.0)
     v = (g[:, :1] * V[:, None] / psi2[:, None]) * radial - g[:, 1:4]
+    return fluid_state(x, nu, v, pm, particles, system, params)
+
+
+def fluid_state(x, nu, v, pm, particles, system, params):
+    """State at t = 0 of particles at x with baryon numbers nu and coordinate velocities v in the
+    metric pm at them (gr_system.ParticleMetric): the SPH density N, the rest-frame density
+    n = N / (sqrt(-g) Theta), and the cold part of u re-evaluated at n (module doc)."""
+    eos = system.eos
+    g = pm.g
     ext, _, h, off, idx = system._neighbours(x, particles.get("smoothing_length"))
     N = density_sum(ext, nu, h, off, idx, system.kid)
     w = v + g[:, 1:4]
@@ -46,8 +54,7 @@ def star_state(scene, star, particles, system, params):
     u = eos.eps_cold(n) + np.maximum(u_file - eos.eps_cold(n_file), 0.0)
     Nc, S, e = prim_to_cons_metric(n, u, v, g, eos.table)
     if not (np.all(np.isfinite(S)) and np.all(np.isfinite(e))):
-        raise UserInputError("the perturbed initial velocities are not time-like at some "
-                             "particles; lower perturbation.velocity_amplitude")
-    state = State(x=x.copy(), S=S, e=e, K=np.full(len(x), params.K_min), nu=nu,
-                  ids=particles["id"].astype(np.int64), p=eos.pressure(n, u), h=h.copy())
-    return state
+        raise UserInputError("the initial velocities are not time-like at some particles; "
+                             "lower perturbation.velocity_amplitude")
+    return State(x=x.copy(), S=S, e=e, K=np.full(len(x), params.K_min), nu=nu,
+                 ids=particles["id"].astype(np.int64), p=eos.pressure(n, u), h=h.copy())

@@ -241,10 +241,12 @@ SCHEMA = {
                            "norms, minimum lapse and ADM mass or error); constraints: the "
                            "metric's constraint norms of a coupled run, a Ricci pass over every "
                            "level per step; quadrupole: I_ij and "
-                           "its first two time derivatives for the quadrupole-formula strain",
+                           "its first two time derivatives for the quadrupole-formula strain; "
+                           "orbit: a binary's two baryon centres, their separation and "
+                           "orbital phase",
                            choices=("energy", "momentum", "baryon_number", "con2prim",
                                     "dissipation", "central_density", "surface", "constraints",
-                                    "quadrupole")),
+                                    "quadrupole", "orbit")),
     }),
 }
 

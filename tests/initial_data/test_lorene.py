@@ -18,13 +18,9 @@ from sphincs_cli import id as id_cli
 from stages.errors import UserInputError
 from stages.initial_data import lorene
 from stages.physics import units
+from tests.conftest import K_REF, needs_lorene
 
-K_REF = units.lorene_kappa_to_K(0.03325, 2.0)
 OMEGA_REF, M_ADM_REF, J_REF = 1851.14, 2.998587, 8.835571
-
-NO_LORENE = lorene.lorene_installed()
-needs_lorene = pytest.mark.skipif(NO_LORENE is not None,
-                                  reason=f"LORENE not installed ({NO_LORENE})")
 
 
 def run(cli, args):
@@ -109,18 +105,6 @@ def test_lorene_not_installed_says_how_to_install(tmp_path, monkeypatch):
 
 
 # --- with LORENE -------------------------------------------------------------------------------
-
-@pytest.fixture(scope="session")
-def binary9(tmp_path_factory):
-    """A 9x7x4 irrotational Gamma = 2 binary (about 20-60 s), once per session."""
-    if NO_LORENE is not None:
-        pytest.skip(f"LORENE not installed ({NO_LORENE})")
-    wd = tmp_path_factory.mktemp("lorene9")
-    req = lorene.BinaryRequest(K=K_REF, gamma=2.0, baryon_mass=(1.625, 1.625),
-                               separation_km=45.0, resolution=9)
-    resu, figs = lorene.run_bin_star(req, wd)
-    return resu, figs
-
 
 @pytest.fixture(scope="session")
 def imported9(binary9, tmp_path_factory):

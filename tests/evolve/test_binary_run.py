@@ -1,0 +1,140 @@
+"""A binary neutron star evolved from LORENE data (issue 19): a small binary (300 particles per
+star, 3 levels of 24 points in bitant symmetry) on the 9x7x4 LORENE solution, a few coupled
+steps from the particle file of `sphincs-id bns`.
+
+What the physics fixes: the baryon number of the particles is exact; the orbit diagnostics give
+the LORENE separation of the baryon centres and the phase of a binary on the x axis; the first
+constraint norms are those of `sphincs-analyze id` (the same particles mapped on the same mesh,
+with the metric interpolated instead of LORENE's own at the particles); a run in two pieces
+ends bit for bit where one run ends. Bad input (a mesh symmetry the orbit lacks, stars beyond
+the finest level, a particle file without its metric, psi4 inside the matter) is refused in one
+sentence with exit 2.
+"""
+
+import json
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from sphincs_cli import evolve as evolve_cli
+from sphincs_cli import id as id_cli
+from stages.io.grid_file import read_grid
+from stages.io.timeseries import read_timeseries
+from stages.physics import units
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENE = str(ROOT / "pipelines" / "scenes" / "bns-merger.toml")
+# the mesh of the particle file's grid (sphincs-id bns' default layout for 24 points: 3
+# levels, outer boundary 4 separations) and a short run
+MESH = ["grid.levels=3", "grid.points_per_level=24", "grid.symmetry='bitant'",
+        "hydro.neighbours=40", "bssn.subcycling=false", "scene.t_end=3.0",
+        "output.diagnostics_every=0.0", "output.snapshot_every=10.0",
+        "output.checkpoint_every=1.5", "gw.radii=[50.0, 60.0]"]
+
+
+def invoke(cli, args):
+    return CliRunner().invoke(cli.main, args, catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def small_binary(binary9, tmp_path_factory):
+    resu, _ = binary9
+    out = tmp_path_factory.mktemp("small_binary") / "bns.h5"
+    r = invoke(id_cli, ["bns", "--lorene", str(resu), "--particles", "600", "--neighbours", "40",
+                        "--apm-iterations", "5", "--equatorial-symmetry", "--points", "24",
+                        "--json", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    return out, summary["outer"], summary
+
+
+def _mesh(outer):
+    return [*MESH, f"grid.outer_boundary={outer!r}"]
+
+
+@pytest.fixture(scope="module")
+def binary_run(small_binary, tmp_path_factory):
+    path, outer, _ = small_binary
+    run = tmp_path_factory.mktemp("binary_run") / "run"
+    r = invoke(evolve_cli, [SCENE, *_mesh(outer), "--initial", str(path), "--out", str(run)])
+    assert r.exit_code == 0, r.output
+    return run
+
+
+def test_binary_run_conserves_baryons_and_follows_the_orbit(binary_run, small_binary):
+    ds = read_timeseries(binary_run / "diagnostics.nc")
+    nu = ds["baryon_number"].values
+    assert np.all(nu == nu[0])
+    path, _, summary = small_binary
+    figs = read_grid(path.with_suffix(".nc"))[3]
+    assert nu[0] == pytest.approx(summary["lorene"]["mass1_b"] + summary["lorene"]["mass2_b"],
+                                  rel=1e-12)
+    for name in ("H_L2", "M_L2", "min_lapse_mesh", "separation", "max_density"):
+        assert np.all(np.isfinite(ds[name].values)), name
+    # the baryon centres sit on the x axis, as far apart as LORENE's stars' mass centres
+    sep = units.lorene_km_to_code(float(figs["lorene_dist_mass"]))
+    assert ds["separation"].values[0] == pytest.approx(sep, rel=0.02)
+    assert abs(ds["orbital_phase"].values[0]) < 1e-2
+    assert abs(ds["star1_z"].values[0]) < 1e-2 and ds["star1_x"].values[0] < 0.0
+    # the orbit turns anticlockwise (LORENE's Omega about +z) within a few M
+    assert ds["orbital_phase"].values[-1] > ds["orbital_phase"].values[0]
+    assert (binary_run / "binary.h5").is_file() and not (binary_run / "star.h5").exists()
+
+
+def test_binary_run_starts_with_the_constraints_of_the_initial_data(binary_run, small_binary):
+    """Measured: H_L2 4.0305e-5 against 4.0295e-5, M_L2 6.3068e-6 against 6.3076e-6 (the id's
+    densities from LORENE's metric at the particles, the run's from the interpolated one)."""
+    _, _, summary = small_binary
+    ds = read_timeseries(binary_run / "diagnostics.nc")
+    of_id = summary["checks"]["constraints"]["particle_matter"]
+    for name in ("H_L2", "M_L2"):
+        assert ds[name].values[0] == pytest.approx(of_id[name], rel=0.01), name
+
+
+def test_binary_run_restarts_bit_for_bit(binary_run, small_binary, tmp_path):
+    path, outer, _ = small_binary
+    piece = tmp_path / "run"
+    r = invoke(evolve_cli, [SCENE, *_mesh(outer), "scene.t_end=1.5", "--initial", str(path),
+                            "--out", str(piece)])
+    assert r.exit_code == 0, r.output
+    r = invoke(evolve_cli, [SCENE, *_mesh(outer), "--restart", "--out", str(piece)])
+    assert r.exit_code == 0, r.output
+    with h5py.File(binary_run / "checkpoint.h5") as a, h5py.File(piece / "checkpoint.h5") as b:
+        assert float(a.attrs["time"]) == float(b.attrs["time"])
+        for key in ("position", "S", "e_hat"):
+            assert np.array_equal(a[key][...], b[key][...]), key
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["grid.symmetry='octant'"], "not symmetric under x -> -x"),
+    (["grid.levels=4"], "beyond the finest level's half-width"),
+    (["gw.radii=[10.0]"], "must lie outside the matter"),
+])
+def test_bad_binary_scenes_are_one_sentence(small_binary, tmp_path, extra, words):
+    path, outer, _ = small_binary
+    r = invoke(evolve_cli, [SCENE, *_mesh(outer), *extra, "--initial", str(path),
+                            "--out", str(tmp_path / "run")])
+    assert r.exit_code == 2 and words in r.output, r.output
+    assert "Traceback" not in r.output and not (tmp_path / "run" / "checkpoint.h5").exists()
+
+
+def test_binary_without_its_metric_is_one_sentence(small_binary, tmp_path):
+    path, outer, _ = small_binary
+    alone = tmp_path / "alone.h5"
+    shutil.copy(path, alone)
+    with h5py.File(alone, "a") as h5:
+        h5.attrs["lorene_resu"] = str(tmp_path / "gone" / "resu.d")
+    r = invoke(evolve_cli, [SCENE, *_mesh(outer), "--initial", str(alone),
+                            "--out", str(tmp_path / "run")])
+    assert r.exit_code == 2 and "has no metric for this mesh" in r.output, r.output
+
+
+def test_binary_is_refused_by_a_cowling_scene(small_binary, tmp_path):
+    path, _, _ = small_binary
+    r = invoke(evolve_cli, [str(ROOT / "pipelines" / "scenes" / "tov-cowling.toml"), "--initial", str(path),
+                            "--out", str(tmp_path / "run")])
+    assert r.exit_code == 2 and "only a bssn scene evolves" in r.output, r.output
