@@ -390,6 +390,55 @@ def horizons_cmd(run_dir, plot, as_json):
     click.echo(f"  {'centre':16} {rep['centre']}")
 
 
+@main.command("merger")
+@click.argument("run_dir", metavar="RUN", type=click.Path(file_okay=False))
+@click.option("--source", type=click.Choice(["psi4", "quadrupole"]), default="psi4",
+              show_default=True, help="the strain from psi4 or from the particle quadrupole.")
+@click.option("--extrapolate", type=click.Choice(["nakano", "polynomial", "none"]), default=None,
+              help="psi4 to null infinity, as for sphincs-analyze gw (default nakano).")
+@click.option("--radius", type=float, default=None,
+              help="extraction radius for nakano/none (default: the outermost).")
+@click.option("--omega0", default=None,
+              help="cut-off of the fixed-frequency integration, as for sphincs-analyze gw.")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="write h22 and f_GW against time and the stars' tracks (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="print one JSON object instead of a table.")
+@guarded
+def merger_cmd(run_dir, source, extrapolate, radius, omega0, plot, as_json):
+    """The products of a binary's run (sphincs-evolve SCENE --initial bns.h5): merger time (peak
+    of |h22|), GW frequency early and at merger against twice LORENE's orbital frequency, the
+    post-merger peak f2, radiated energy and angular momentum against LORENE's M_ADM and J, a
+    black hole's time, mass and spin with the bound mass outside it, ejecta mass and mean speed,
+    and the baryon number's drift. Frequencies in Hz, masses in Msun, times in ms."""
+    from stages.analyze.merger import merger_figure, merger_report
+    from stages.physics.units import parse_angular_frequency
+
+    rep, gw = merger_report(run_dir, source=source, extrapolate=extrapolate, radius=radius,
+                            omega0=None if omega0 is None else parse_angular_frequency(omega0))
+    if plot:
+        from pathlib import Path
+
+        from stages.io.figures import save_figure
+        from stages.io.timeseries import read_timeseries
+
+        ds = read_timeseries(Path(run_dir) / "diagnostics.nc")
+        save_figure(merger_figure(rep, gw, ds), plot)
+    if as_json:
+        print_json(rep)
+        return
+    for k in ("t_merger_ms", "f_gw_initial_Hz", "f_gw_lorene_Hz", "f_gw_merger_Hz", "f2_Hz",
+              "E_gw", "J_gw", "M_adm_initial", "J_adm_initial", "M_ej", "v_ej_mean",
+              "M_disk", "baryon_drift"):
+        v = rep[k]
+        click.echo(f"  {k:16} {'-' if v is None else f'{v:.6g}'}")
+    if rep["bh"] is not None:
+        b = rep["bh"]
+        click.echo(f"  black hole at {b['t_ms']:.4g} ms: M {b['M']:.5g}, chi {b['chi']:.3g}")
+    for name, c in rep["checks"].items():
+        click.echo(f"  check {name}: {'pass' if c['pass'] else 'FAIL'} "
+                   f"({', '.join(f'{k} {v}' for k, v in c.items() if k != 'pass')})")
+
+
 @main.command("collapse")
 @click.argument("run_dir", type=click.Path(file_okay=False))
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
