@@ -55,6 +55,7 @@ from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
 from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
+from stages.spacetime.adm_surface import ADMSurfaces
 from stages.spacetime.bssn_evolution import PARITY, BSSNEvolution
 from stages.spacetime.evolving import EvolvingSpacetime
 from stages.spacetime.fd import reach
@@ -92,6 +93,8 @@ class CoupledRun(Run):
                 raise UserInputError(f"gw.radii must lie outside the matter ({what} {surface:.4g}"
                                      f"): psi4 is the vacuum Weyl scalar")
             self.psi4 = Psi4Record(scene, self.layout, self.bssn.params.fd_order)
+        radii = scene["output"]["adm_radii"]
+        self.adm = ADMSurfaces(radii, self.layout) if radii else None
         self.horizons = (HorizonRecord(scene["horizons"], self.layout)
                          if "horizons" in scene else None)
         self.swallowed = SwallowedAccount(scene["collapse"]) if "collapse" in scene else None
@@ -469,6 +472,8 @@ class CoupledRun(Run):
                 row["geodesic_particles"] = len(s.nu) if self.in_tail else 0
             if self.refinement is not None:
                 row["mesh_levels"] = self.layout.levels
+            if self.adm is not None:
+                row |= self.adm.row(mesh, self.layout)
             if self.psi4 is not None:  # vacuum psi4: the spheres must lie outside the star
                 self.psi4.record(s.t, mesh)
             if self.horizons is not None and self.horizons.due(s.t, row["min_lapse_mesh"],

@@ -234,6 +234,10 @@ SCHEMA = {
                                  "are computed for those rows only); 0: every step",
                                  check=_ge(0)),
         "checkpoint_every": Key("time", 0.1, "time between checkpoints", check=_gt(0)),
+        "adm_radii": Key("list[length]?", [], "radii of the coordinate spheres on which a "
+                         "coupled run records the ADM mass and angular momentum as surface "
+                         "integrals (M_adm_r<R>, M_psi_r<R>, J_adm_r<R>) with every diagnostics "
+                         "row", check=_gt(0)),
         "diagnostics": Key("list[str]",
                            ("energy", "momentum", "baryon_number", "con2prim", "dissipation"),
                            "time series of particle scenes to compute; others are not "
@@ -305,6 +309,8 @@ _KINDS = {
     "list[str]": (_strings, 'a list of strings such as ["x", "y"]'),
     "list[float]": (_numbers, "a list of numbers such as [0.2, 0.1]"),
     "list[length]": (_lengths, 'a non-empty list of lengths such as [20.0, "60 km"]'),
+    "list[length]?": (lambda v: [] if isinstance(v, list | tuple) and not v else _lengths(v),
+                      'a list of lengths such as [300.0, "900 km"], or []'),
     "time": (_quantity(units.parse_time), 'a time such as 1000.0 (code units) or "5 ms"'),
     "length": (_quantity(units.parse_length), 'a length such as 60.0 (code units) or "88.6 km"'),
 }

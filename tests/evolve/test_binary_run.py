@@ -33,7 +33,7 @@ SCENE = str(ROOT / "pipelines" / "scenes" / "bns-merger.toml")
 MESH = ["grid.levels=3", "grid.points_per_level=24", "grid.symmetry='bitant'",
         "hydro.neighbours=40", "bssn.subcycling=false", "scene.t_end=3.0",
         "output.diagnostics_every=0.0", "output.snapshot_every=10.0",
-        "output.checkpoint_every=1.5", "gw.radii=[50.0, 60.0]"]
+        "output.checkpoint_every=1.5", "gw.radii=[50.0, 60.0]", "output.adm_radii=[50.0, 75.0]"]
 
 
 def invoke(cli, args):
@@ -83,6 +83,10 @@ def test_binary_run_conserves_baryons_and_follows_the_orbit(binary_run, small_bi
     # the orbit turns anticlockwise (LORENE's Omega about +z) within a few M
     assert ds["orbital_phase"].values[-1] > ds["orbital_phase"].values[0]
     assert (binary_run / "binary.h5").is_file() and not (binary_run / "star.h5").exists()
+    # the conformal factor's flux at r = 75 is LORENE's M_ADM (measured 3.0026 against 3.0007)
+    m_adm = summary["lorene"]["mass_adm"]
+    assert ds["M_psi_r75"].values[0] == pytest.approx(m_adm, rel=2e-3)
+    assert np.all(np.isfinite(ds["J_adm_r75"].values))
 
 
 def test_binary_run_starts_with_the_constraints_of_the_initial_data(binary_run, small_binary):

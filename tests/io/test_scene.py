@@ -34,7 +34,7 @@ def test_minimal_scene_fills_every_default(tmp_path):
     }
     assert scene["domain"] == {"periodic": ["x", "y", "z"]}
     assert scene["output"] == {
-        "snapshot_every": 0.1, "checkpoint_every": 0.1, "diagnostics_every": 0.0,
+        "snapshot_every": 0.1, "checkpoint_every": 0.1, "diagnostics_every": 0.0, "adm_radii": [],
         "diagnostics": ["energy", "momentum", "baryon_number", "con2prim", "dissipation"],
     }
     assert "grid" not in scene  # a Minkowski scene builds no mesh
