@@ -81,15 +81,17 @@ def check_symmetry(layout, x, v, nu, path):
                 f"a binary's orbit allows only 'bitant' or 'none'")
 
 
-def check_fits(layout, x, h, path):
-    """Both stars, with their kernel supports, inside the finest level."""
+def check_fits(layout, x, path):
+    """Both stars inside the finest level (their particles; the kernel supports of the
+    outermost may reach a little beyond it, into the next level, which maps and interpolates
+    there as everywhere)."""
     finest = layout.half_width(layout.levels - 1)
-    extent = float(np.max(np.abs(x) + 2.0 * h[:, None]))
+    extent = float(np.max(np.abs(x)))
     if extent > finest:
         raise UserInputError(
-            f"the stars of {path} reach |x_i| = {extent:.4g} with their kernel supports, beyond "
-            f"the finest level's half-width {finest:.4g}; lower grid.levels or raise "
-            f"grid.outer_boundary (the finest half-width is outer_boundary / 2^(levels-1))")
+            f"the stars of {path} reach |x_i| = {extent:.4g}, beyond the finest level's "
+            f"half-width {finest:.4g}; lower grid.levels or raise grid.outer_boundary (the "
+            f"finest half-width is outer_boundary / 2^(levels-1))")
 
 
 def binary_metric(layout, attrs, path):

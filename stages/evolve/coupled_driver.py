@@ -136,7 +136,7 @@ class CoupledRun(Run):
         x = np.ascontiguousarray(arrays["position"], dtype=np.float64)
         v, nu = arrays["velocity"], arrays["baryon_number"]
         binary_start.check_symmetry(layout, x, v, nu, path)
-        binary_start.check_fits(layout, x, arrays["smoothing_length"], path)
+        binary_start.check_fits(layout, x, path)
         data, gattrs = binary_start.binary_metric(layout, attrs, path)
         record = binary_start.binary_record(eos_attrs, attrs, gattrs, arrays)
         params = bssn_params(scene)
