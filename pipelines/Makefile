@@ -246,10 +246,13 @@ apm-transient:
 # of bns-lorene-reference), BNS_RES particles placed by the APM at 300 neighbours with the grid
 # file on the scene's mesh, then scenes/bns-merger.toml evolved to BNS_T in restartable pieces:
 # a run that has a checkpoint continues from it, and wall.txt collects the wall time of each
-# piece. BNS_EXTRA adds scene overrides.
+# piece; then each run's merger analysis (merger.json, merger.png) and the summary of all
+# (results/bns-merger.json). BNS_EXTRA adds scene overrides, BNS_ANALYZE options of
+# sphincs-analyze merger (e.g. --radius 100 while the wave has not yet reached 200 M).
 BNS_RES ?= 20000
 BNS_T ?= 12 ms
 BNS_EXTRA ?=
+BNS_ANALYZE ?=
 BNS_DIR = $(OUT)/bns-merger
 BNS_LORENE = $(OUT)/bns-ref/45_17.lorene/resu.d
 bns-merger: $(OUT)/bns-ref/45_17.json
@@ -259,8 +262,12 @@ bns-merger: $(OUT)/bns-ref/45_17.json
 	      --symmetry bitant --json -o $$d/bns.h5 > $$d/id.json; } && \
 	  /usr/bin/env time -a -f %e -o $$d/wall.txt sphincs-evolve scenes/bns-merger.toml \
 	    $$( [ -f $$d/run/checkpoint.h5 ] && echo --restart || echo --initial $$d/bns.h5 ) \
-	    --out $$d/run scene.t_end="$(BNS_T)" $(BNS_EXTRA) || exit 1; \
+	    --out $$d/run scene.t_end="$(BNS_T)" $(BNS_EXTRA) && \
+	  sphincs-analyze merger $$d/run --json $(BNS_ANALYZE) --plot $$d/merger.png > $$d/merger.json \
+	    || exit 1; \
 	done
+	python scripts/merger_summary.py results/bns-merger.json \
+	  $(foreach n,$(BNS_RES),$(n):$(BNS_DIR)/$(n)/merger.json:$(BNS_DIR)/$(n)/wall.txt)
 
 # Collapse of the unstable star (issue 18): scenes/tov-collapse.toml at two resolutions
 # (particles:points per level), each run to its end (every particle swallowed, or

@@ -415,7 +415,7 @@ def merger_cmd(run_dir, source, extrapolate, radius, omega0, plot, as_json):
 
     rep, gw = merger_report(run_dir, source=source, extrapolate=extrapolate, radius=radius,
                             omega0=None if omega0 is None else parse_angular_frequency(omega0))
-    if plot:
+    if plot and gw is not None:
         from pathlib import Path
 
         from stages.io.figures import save_figure
@@ -423,13 +423,17 @@ def merger_cmd(run_dir, source, extrapolate, radius, omega0, plot, as_json):
 
         ds = read_timeseries(Path(run_dir) / "diagnostics.nc")
         save_figure(merger_figure(rep, gw, ds), plot)
+    elif plot:
+        click.echo(f"no plot: {rep['gw_note']}", err=True)
     if as_json:
         print_json(rep)
         return
+    if rep["gw_note"]:
+        click.echo(f"  {rep['gw_note']}")
     for k in ("t_merger_ms", "f_gw_initial_Hz", "f_gw_lorene_Hz", "f_gw_merger_Hz", "f2_Hz",
-              "E_gw", "J_gw", "M_adm_initial", "J_adm_initial", "M_ej", "v_ej_mean",
-              "M_disk", "baryon_drift"):
-        v = rep[k]
+              "E_gw", "J_gw", "M_adm_initial", "J_adm_initial", "M_adm_change", "J_adm_change",
+              "M_ej", "v_ej_mean", "M_disk", "baryon_drift"):
+        v = rep.get(k)
         click.echo(f"  {k:16} {'-' if v is None else f'{v:.6g}'}")
     if rep["bh"] is not None:
         b = rep["bh"]

@@ -16,7 +16,12 @@ From a run directory of a binary (binary.h5: LORENE's M_ADM, J, Omega):
   * for a black hole (a [horizons] record): its first time, Christodoulou mass and spin at
     the last find, and the baryon mass outside it that is bound (M_disk);
   * ejecta (from the snapshots): mass, mean asymptotic speed (ejecta.analyse, geodesic);
-  * baryon_drift: (live + swallowed) / initial - 1 over the run, which is 0 to round-off.
+  * baryon_drift: (live + swallowed) / initial - 1 over the run, which is 0 to round-off;
+  * the ADM mass (conformal flux) and J_z of the outermost output.adm_radii sphere at the
+    first and last row, and their change, against E_gw and J_gw.
+A record too short for the fixed-frequency integration (two periods of its cut-off, about
+5.6 ms for the default binary) gets null GW figures and a gw_note that says so, so that the
+pieces of a long run can be analysed as they come.
 Checks: the early f_GW against twice LORENE's orbital frequency (within F_GW_TOL), and with a
 black hole M_BH + M_disk + E_gw against M_ADM (within 2 %) and chi in (0.6, 0.9).
 """
@@ -101,23 +106,30 @@ def merger_report(run_dir, source="psi4", extrapolate=None, radius=None, omega0=
     ds = read_timeseries(run / "diagnostics.nc")
     if omega0 is None and source == "psi4":  # below the inspiral's first (2,2) frequency
         omega0 = OMEGA0_FRACTION * 2.0 * binary["omega"]
-    gw = gw_analysis(run, source=source, extrapolate=extrapolate, radius=radius, omega0=omega0,
-                     mass=binary["M_adm"])
-    by_mode = {(h.l, h.m): h for h in gw.strain}
-    if (2, 2) not in by_mode:
-        raise UserInputError(f"the strain of {run} has no (2,2) mode; record l_max >= 2")
     bh = _black_hole(run)
-    figures = gw_figures(by_mode[(2, 2)], t_bh=None if bh is None else bh["t"])
-    E_gw = float(gw.report["energy_total"])
-    J_gw = radiated_angular_momentum(gw.strain, gw.news)
-    drift = _baryon_drift(ds)
-    report = {"run": str(run), "source": gw.report["source"],
-              "extrapolation": gw.report["extrapolation"],
+    gw, figures = None, dict.fromkeys(GW_KEYS)
+    span = _strain_span(run, source)
+    need = 2.0 * 2.0 * pi / omega0 if omega0 else 0.0
+    if span >= need:
+        gw = gw_analysis(run, source=source, extrapolate=extrapolate, radius=radius,
+                         omega0=omega0, mass=binary["M_adm"])
+        by_mode = {(h.l, h.m): h for h in gw.strain}
+        if (2, 2) not in by_mode:
+            raise UserInputError(f"the strain of {run} has no (2,2) mode; record l_max >= 2")
+        figures = gw_figures(by_mode[(2, 2)], t_bh=None if bh is None else bh["t"])
+        figures |= {"E_gw": float(gw.report["energy_total"]),
+                    "J_gw": radiated_angular_momentum(gw.strain, gw.news)}
+    report = {"run": str(run), "run_commit": ds.attrs.get("git_commit", "unknown"),
+              "source": source, "extrapolation": gw.report["extrapolation"] if gw else None,
+              "gw_note": None if gw else (
+                  f"the {source} record spans {units.code_to_ms(span):.3g} ms, shorter than "
+                  f"the {units.code_to_ms(need):.3g} ms that two periods of the cut-off "
+                  f"omega0 = {omega0:.4g}/Msun need: no strain yet"),
               "t_end_ms": units.code_to_ms(float(ds["time"].values[-1])),
               **figures, "f_gw_lorene_Hz": binary["f_gw_initial_Hz"],
-              "E_gw": E_gw, "J_gw": J_gw,
               "M_adm_initial": binary["M_adm"], "J_adm_initial": binary["J_adm"],
-              "bh": None, "M_disk": None, "baryon_drift": drift}
+              "bh": None, "M_disk": None, "baryon_drift": _baryon_drift(ds)}
+    report |= _adm_change(ds)
     if bh is not None:
         report["bh"] = {"t_ms": units.code_to_ms(bh["t"]), "M": bh["M"], "chi": bh["chi"]}
     ejecta = _ejecta(run)
@@ -128,6 +140,32 @@ def merger_report(run_dir, source="psi4", extrapolate=None, radius=None, omega0=
     report["units"] = {"mass": "Msun", "time": "ms (t_merger also in Msun)", "frequency": "Hz",
                        "J": "G Msun^2 / c", "strain": "r h in Msun"}
     return report, gw
+
+
+GW_KEYS = ("t_merger", "t_merger_ms", "f_gw_initial_Hz", "f_gw_merger_Hz", "f2_Hz", "h22_peak",
+           "E_gw", "J_gw")
+
+
+def _strain_span(run, source):
+    """The time span of the run's psi4 (or quadrupole) record."""
+    from stages.io.gw_file import read_psi4, read_quadrupole
+
+    t = read_psi4(run).t if source == "psi4" else read_quadrupole(run)[0]
+    return float(t[-1] - t[0]) if len(t) else 0.0
+
+
+def _adm_change(ds):
+    """The ADM mass and J of the surface integrals at the first and last row, outermost
+    radius (output.adm_radii), and their change: what the radiated E and J must match."""
+    names = sorted((k for k in ds.data_vars if k.startswith("M_psi_r")),
+                   key=lambda k: float(k[len("M_psi_r"):]))
+    if not names:
+        return {"adm_radius": None}
+    r = names[-1][len("M_psi_r"):]
+    m, j = ds[f"M_psi_r{r}"].values, ds[f"J_adm_r{r}"].values
+    return {"adm_radius": float(r), "M_adm_surface": [float(m[0]), float(m[-1])],
+            "J_adm_surface": [float(j[0]), float(j[-1])],
+            "M_adm_change": float(m[-1] - m[0]), "J_adm_change": float(j[-1] - j[0])}
 
 
 def _black_hole(run):
@@ -157,13 +195,13 @@ def _ejecta(run):
 
 def _checks(report, binary):
     checks = {}
-    f0 = report["f_gw_initial_Hz"]
+    f0 = report.get("f_gw_initial_Hz")
     if f0 is not None:
         err = f0 / binary["f_gw_initial_Hz"] - 1.0
         checks["f_gw_initial_vs_lorene"] = {"error": err, "tolerance": F_GW_TOL,
                                             "pass": abs(err) <= F_GW_TOL}
     bh = report["bh"]
-    if bh is not None and report["M_disk"] is not None:
+    if bh is not None and report["M_disk"] is not None and report["E_gw"] is not None:
         total = bh["M"] + report["M_disk"] + report["E_gw"]
         err = total / binary["M_adm"] - 1.0
         checks["mass_budget"] = {"error": err, "tolerance": MASS_TOL, "pass": abs(err) <= MASS_TOL}

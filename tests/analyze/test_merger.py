@@ -48,8 +48,9 @@ def strain(u):
     return ramp * amp * np.exp(-1j * phase)
 
 
-def make_merger_run(path):
-    t = np.arange(0.0, T_END + R_STAR, DT)
+def make_merger_run(path, span=T_END + R_STAR):
+    """RUN with psi4 at R over t = 0 ... span (the signal reaches R at t = R_STAR)."""
+    t = np.arange(0.0, span, DT)
     u = t - R_STAR
     H = np.where(u > 0.0, strain(np.maximum(u, 0.0)), 0.0)
     rpsi4 = np.gradient(np.gradient(H, DT), DT)
@@ -123,3 +124,13 @@ def test_radiated_angular_momentum_is_energy_over_omega_for_a_circular_mode():
 def test_a_run_that_is_not_a_binary_is_one_sentence(tmp_path):
     r = CliRunner().invoke(analyze.main, ["merger", str(tmp_path)], catch_exceptions=False)
     assert r.exit_code == 2 and "holds no binary.h5" in r.output
+
+
+def test_a_record_too_short_for_the_strain_gets_null_gw_figures(tmp_path):
+    run = make_merger_run(tmp_path / "run", span=units.ms_to_code(2.0))
+    r = CliRunner().invoke(analyze.main, ["merger", str(run), "--json"], catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout)
+    assert "shorter than" in rep["gw_note"] and rep["t_merger_ms"] is None
+    assert rep["E_gw"] is None and rep["M_ej"] == pytest.approx(0.17, rel=1e-12)
+    assert "f_gw_initial_vs_lorene" not in rep["checks"]
