@@ -292,16 +292,15 @@ def eos_cmd(names, as_json):
                    f"{units.density_code_to_cgs(r['rho_c_max']):17.4e}  {r['causal_at_M_max']}")
 
 
-def _bns_particles(resu, workdir, fig, n, settings, path, grid_path):
-    """APM particles of both stars (stages.initial_data.bns_particles), written atomically to
-    `path`; returns their datasets. The progress line goes to stderr."""
+def _bns_particles(resu, workdir, fig, eos, n, settings, path, grid_path):
+    """APM particles of both stars (stages.initial_data.bns_particles) with the solution's
+    cold EOS, written atomically to `path`; returns their datasets. The progress line goes to
+    stderr."""
     from pathlib import Path
 
     from stages.initial_data import bns_particles, lorene
     from stages.io.particle_file import write_particles
 
-    code = lorene.figures_in_code_units(fig)
-    eos = make_eos("polytrope", K=code["K"][0], gamma=code["gamma"][0])
     progress = Progress("APM iteration")
     arrays, attrs = bns_particles.binary_particles(
         lambda x: lorene.evaluate(resu, x, workdir)[0], fig, eos, n, settings,
@@ -389,17 +388,22 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
     if n_particles is not None:
         settings = _settings(kernel, neighbours, apm_iterations, apm_start, equatorial_symmetry, seed)
         particle_path = grid_path.with_suffix(".h5")
+    eos = eos_from_options(eos_name, K, gamma, gamma_th, log10_p1, gammas)
+    if eos.kind not in ("polytrope", "piecewise"):
+        raise UserInputError(f"LORENE's Bin_star driver takes a polytrope or a piecewise "
+                             f"polytrope (--eos SLy, APR3, ...; the cold EOS: the thermal part "
+                             f"is the evolution's), not '{eos_name}'")
     if resu is None:
-        if eos_name.lower() != "polytrope":
-            raise UserInputError(f"LORENE's Bin_star driver is run here only for a polytrope, not "
-                                 f"'{eos_name}'; compute other EOSs with LORENE and pass --lorene")
-        eos = eos_from_options(eos_name, K, gamma, gamma_th, log10_p1, gammas)
         masses = [parse_number(m, "--baryon-mass") for m in baryon_mass.split(",")] if baryon_mass else []
         if len(masses) == 1:
             masses *= 2
         if len(masses) != 2:
             raise UserInputError(f"--baryon-mass takes one or two masses, not '{baryon_mass}'")
-        req = lorene.BinaryRequest(K=eos.params["K"], gamma=eos.params["gamma"],
+        poly = eos.kind == "polytrope"
+        req = lorene.BinaryRequest(K=eos.params["K"] if poly else None,
+                                   gamma=eos.params["gamma"] if poly else None,
+                                   pieces=None if poly else (eos.params["log10_p1"],
+                                                             *eos.params["gammas"]),
                                    baryon_mass=tuple(masses),
                                    separation_km=units.code_to_km(units.parse_length(separation)),
                                    irrotational=irrotational, resolution=resolution)
@@ -411,15 +415,18 @@ def bns_cmd(resu, eos_name, K, gamma, gamma_th, log10_p1, gammas, baryon_mass, s
         summary["lorene_run"] = figs
     outer_code = None if outer is None else units.parse_length(outer)
     with tempfile.TemporaryDirectory() as tmp:
-        layout, data, fig = lorene.import_grid(resu, tmp, levels=levels, points=points,
+        layout, data, fig, eos = lorene.import_grid(resu, tmp, eos=eos if eos_name.lower() !=
+                                                    "polytrope" else None,
+                                                    levels=levels, points=points,
                                                outer=outer_code, symmetry=symmetry)
         particles = None
         if n_particles is not None:
-            particles = _bns_particles(resu, tmp, fig, n_particles, settings, particle_path, output)
+            particles = _bns_particles(resu, tmp, fig, eos, n_particles, settings, particle_path,
+                                       output)
             summary["particles"] = {"output": str(particle_path), "n_particles": len(particles["id"])}
     from stages.initial_data.bns import BNS_FIELDS
 
-    attrs = lorene.grid_attrs(fig, resu)
+    attrs = lorene.grid_attrs(fig, resu, eos)
     write_grid(output, layout, BNS_FIELDS, data, attrs)
     summary |= {"output": output, "levels": layout.levels, "shape": list(layout.shape),
                 "outer": layout.outer, "finest_dx": layout.dx(layout.levels - 1),

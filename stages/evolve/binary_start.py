@@ -94,10 +94,11 @@ def check_fits(layout, x, path):
             f"finest half-width is outer_boundary / 2^(levels-1))")
 
 
-def binary_metric(layout, attrs, path):
+def binary_metric(layout, attrs, path, eos):
     """(levels, len(bns.BNS_FIELDS), ...) the LORENE fields on the scene's mesh, and the grid
     file's attributes (LORENE's figures): from the grid file beside the particles when it holds
-    this mesh, else from the LORENE solution evaluated anew (module doc)."""
+    this mesh, else from the LORENE solution evaluated anew (module doc; `eos`, the particle
+    file's cold EOS, is the solution's)."""
     path = Path(path)
     grid = path.parent / str(attrs.get("grid_file", ""))
     if attrs.get("grid_file") and grid.is_file():
@@ -123,8 +124,8 @@ def binary_metric(layout, attrs, path):
         raise UserInputError(f"{path} has no metric for this mesh ({where}) and LORENE, which "
                              f"would evaluate it anew, is not installed: {missing}")
     with tempfile.TemporaryDirectory() as tmp:
-        layout, data, fig = lorene.import_grid(resu, tmp, layout=layout)
-    return data, lorene.grid_attrs(fig, resu)
+        layout, data, fig, eos = lorene.import_grid(resu, tmp, layout=layout, eos=eos)
+    return data, lorene.grid_attrs(fig, resu, eos)
 
 
 def _same_mesh(a, b):

@@ -53,6 +53,7 @@ from stages.evolve.vacuum_driver import bssn_params
 from stages.initial_data import bns
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
+from stages.physics.eos import eos_from_attrs
 from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
 from stages.spacetime.adm_surface import ADMSurfaces
@@ -137,7 +138,8 @@ class CoupledRun(Run):
         v, nu = arrays["velocity"], arrays["baryon_number"]
         binary_start.check_symmetry(layout, x, v, nu, path)
         binary_start.check_fits(layout, x, path)
-        data, gattrs = binary_start.binary_metric(layout, attrs, path)
+        data, gattrs = binary_start.binary_metric(layout, attrs, path,
+                                                  eos_from_attrs(eos_attrs))
         record = binary_start.binary_record(eos_attrs, attrs, gattrs, arrays)
         params = bssn_params(scene)
         u = bns.bssn_levels(layout, data, params.fd_order)

@@ -6,7 +6,7 @@ the fluid (baryon rest-mass density rho, specific internal energy eps, Eulerian 
 BNS_FIELDS is the order of the grid file.
 
 Matter as 3+1 sources (perfect fluid; W = (1 - gamma_ij U^i U^j)^-1/2, h = 1 + eps + P/rho,
-P = (Gamma - 1) rho eps for LORENE's polytropes):
+P = P(rho, eps) of the solution's EOS, K rho^Gamma for LORENE's polytropes):
 
     E = rho h W^2 - P,   S_i = rho h W^2 U_i,   S_ij = rho h W^2 U_i U_j + P gamma_ij.
 
@@ -54,7 +54,7 @@ def _sym(g6):
     return np.array([[g6[0], g6[1], g6[2]], [g6[1], g6[3], g6[4]], [g6[2], g6[4], g6[5]]])
 
 
-def matter_sources(level_data, gamma):
+def matter_sources(level_data, eos):
     """(NSOURCE, nx, ny, nz) E, S_i, S_ij of the fluid on one level (see the module doc)."""
     d = level_data
     g = _sym(d[4:10])
@@ -62,7 +62,7 @@ def matter_sources(level_data, gamma):
     U_low = np.einsum("ij...,j...->i...", g, U)
     w2 = 1.0 / (1.0 - np.einsum("i...,i...->...", U_low, U))
     rho, eps = d[_IDX["rho"]], d[_IDX["eps"]]
-    p = (gamma - 1.0) * rho * eps
+    p = eos.pressure(rho.ravel(), eps.ravel()).reshape(rho.shape)
     rhw2 = (rho * (1.0 + eps) + p) * w2
     src = np.empty((bv.NSOURCE, *rho.shape))
     src[bv.RHO] = rhw2 - p
@@ -92,7 +92,7 @@ def sqrt_det_gamma(level_data):
     return np.sqrt(np.linalg.det(np.moveaxis(_sym(level_data[4:10]), (0, 1), (-2, -1))))
 
 
-def integrals(layout, data, gamma):
+def integrals(layout, data, eos):
     """Baryon mass per star (x < 0, x > 0), ADM mass (volume form) and J_z on the composite grid;
     a mirrored axis counts twice."""
     wts = bd.composite_weights(layout) * np.prod([2.0 if m else 1.0 for m in layout.mirrored])
@@ -105,7 +105,7 @@ def integrals(layout, data, gamma):
         dens = d[_IDX["rho"]] * lorentz_factor(d) * sg * wts[level]
         mb[0] += dens[np.broadcast_to(x < 0, dens.shape)].sum()
         mb[1] += dens[np.broadcast_to(x > 0, dens.shape)].sum()
-        src = matter_sources(d, gamma)
+        src = matter_sources(d, eos)
         psi5 = sg ** (5.0 / 6.0)
         g = _sym(d[4:10])
         gu = np.moveaxis(np.linalg.inv(np.moveaxis(g, (0, 1), (-2, -1))), (-2, -1), (0, 1))
@@ -116,13 +116,13 @@ def integrals(layout, data, gamma):
     return {"baryon_mass": mb.tolist(), "adm_mass_volume": float(m_adm), "J_z": float(j_z)}
 
 
-def constraint_check(layout, data, gamma, fd_order=4, sources=None):
+def constraint_check(layout, data, eos, fd_order=4, sources=None):
     """Constraint norms on the composite grid with the LORENE matter, without matter, and (when
     `sources` (levels, NSOURCE, ...) is given, e.g. from the particles) with those sources."""
     u = bssn_levels(layout, data, fd_order)
     params = SimpleNamespace(fd_order=fd_order)
     wts = bd.composite_weights(layout)
-    lorene_src = np.stack([matter_sources(data[level], gamma) for level in range(layout.levels)])
+    lorene_src = np.stack([matter_sources(data[level], eos) for level in range(layout.levels)])
     out = {"lorene_matter": bd.constraint_norms(u, layout, params, wts, lorene_src),
            "vacuum": bd.constraint_norms(u, layout, params, wts, np.zeros_like(lorene_src))}
     if sources is not None:

@@ -46,15 +46,20 @@ EXPORT_FIELDS = ("nnn", "beta_x", "beta_y", "beta_z",
 
 @dataclass(frozen=True)
 class BinaryRequest:
-    """A polytropic equal- or unequal-mass binary for LORENE's Bin_star driver.
+    """An equal- or unequal-mass binary for LORENE's Bin_star driver.
 
-    K and gamma: P = K rho^gamma in code units; baryon masses in Msun; separation: coordinate
+    The EOS: a polytrope P = K rho^gamma (K, gamma in code units), or with `pieces` =
+    (log10 p1 [dyn/cm^2], Gamma1, Gamma2, Gamma3) a Read et al. (2009) piecewise polytrope,
+    which LORENE takes as Eos_multi_poly (type 110) with one crust piece, the densest of the
+    SLy crust (Gamma 1.35692, K 3.99874e-8 cgs; eos.SLY_CRUST), where our EOS has all four:
+    the two differ below 2.6e12 g/cm^3 only. Baryon masses in Msun; separation: coordinate
     distance between the density maxima in km (LORENE's km)."""
 
-    K: float
-    gamma: float
     baryon_mass: tuple  # (star 1, star 2) [Msun]
     separation_km: float
+    K: float | None = None
+    gamma: float | None = None
+    pieces: tuple | None = None
     irrotational: bool = True
     resolution: int = 17
     max_steps: int = 400
@@ -64,9 +69,10 @@ class BinaryRequest:
         if self.resolution not in RESOLUTIONS:
             raise UserInputError(f"--resolution must be one of {', '.join(map(str, RESOLUTIONS))} "
                                  f"radial points per domain, not {self.resolution}")
-        if not (self.K > 0 and 1.0 < self.gamma < 4.0):
+        if self.pieces is None and not (self.K is not None and self.gamma is not None
+                                        and self.K > 0 and 1.0 < self.gamma < 4.0):
             raise UserInputError(f"LORENE's polytrope needs K > 0 and 1 < gamma < 4 "
-                                 f"(got K = {self.K:g}, gamma = {self.gamma:g})")
+                                 f"(got K = {self.K}, gamma = {self.gamma})")
         if any(not (m > 0) for m in self.baryon_mass):
             raise UserInputError("the baryon masses must be positive numbers of Msun")
         if not (self.separation_km > 0):
@@ -74,16 +80,47 @@ class BinaryRequest:
 
     @property
     def kappa(self):
-        """LORENE's kappa [rho_nuc c^2 / n_nuc^gamma]."""
+        """LORENE's kappa [rho_nuc c^2 / n_nuc^gamma] of the polytrope."""
         return units.K_to_lorene_kappa(self.K, self.gamma)
+
+    def eos(self):
+        """Our cold EOS of the request (stages.physics.eos)."""
+        from stages.physics.eos import make_eos
+
+        if self.pieces is None:
+            return make_eos("polytrope", K=self.K, gamma=self.gamma)
+        return make_eos("piecewise", log10_p1=self.pieces[0], gammas=self.pieces[1:])
 
 
 def _eos_file(req):
+    if req.pieces is not None:
+        return _multi_poly_file(req)
     return (f"1\tType of the EOS (cf. documentation of Eos::eos_from_file)\n"
             f"Polytrope\n"
             f"{req.gamma!r}\tadiabatic index gamma\n"
             f"{req.kappa!r}\tpressure coefficient kappa [rho_nuc c^2 / n_nuc^gamma]\n"
             f"1.\tmean particle mass [m_b]\n")
+
+
+def _multi_poly_file(req):
+    """Eos_multi_poly's formatted file: npeos, the indices, kappa0 of the crust in
+    (g/cm^3)^(1 - Gamma0), log10 of p1/c^2 in g/cm^3 at rho1, log10 of the core's dividing
+    densities (the last is read, not used), the buffer widths (0: none)."""
+    from stages.physics.eos import RHO1_CGS, RHO2_CGS, SLY_CRUST
+
+    log10_p1, *core = req.pieces
+    gamma0, kappa0 = SLY_CRUST[-1]
+    gammas = [gamma0, *core]
+    log_rho = [math.log10(RHO1_CGS), math.log10(RHO2_CGS), math.log10(RHO2_CGS)]
+    lines = ["110\tType of the EOS (cf. documentation of Eos::eos_from_file)",
+             "Multi-polytrope (Read et al. 2009, one crust piece)",
+             f"{len(gammas)}\tnpeos: number of polytropes"]
+    lines += [f"{g!r}\tgamma[{i}]" for i, g in enumerate(gammas)]
+    lines += [f"{kappa0!r}\tkappa0 [(g/cm^3)^(1-gamma0)]",
+              f"{log10_p1 - 2.0 * math.log10(units.C_CGS)!r}\tlogP1: log10(p1/c^2 [g/cm^3])"]
+    lines += [f"{r!r}\tlogRho[{i}]" for i, r in enumerate(log_rho)]
+    lines += [f"0.\tdecInc[{i}]" for i in range(len(gammas) - 1)]
+    return "\n".join(lines) + "\n"
 
 
 def _grid_file(req):
@@ -151,39 +188,39 @@ def _coal_file(req):
     return "\n".join(lines) + "\n"
 
 
-def initial_enthalpy(K, gamma, baryon_mass):
-    """Central log-enthalpy H_c = ln(1 + gamma/(gamma-1) K rho_c^(gamma-1)) of the isolated TOV
-    star of this baryon mass: init_bin's starting guess (coal then adjusts it)."""
+def initial_enthalpy(eos, baryon_mass):
+    """Central log-enthalpy H_c = ln(1 + eps_c + P_c/rho_c) of the isolated TOV star of this
+    baryon mass: init_bin's starting guess (coal then adjusts it)."""
     from scipy.optimize import brentq
 
     from stages.initial_data import tov
-    from stages.physics.eos import make_eos
 
-    eos = make_eos("polytrope", K=K, gamma=gamma)
     m_max, rc_max, _ = tov.maximum_mass(eos)
     mb_max = tov.tov_figures(eos, rc_max)[1]
     if baryon_mass >= mb_max:
-        raise UserInputError(f"no stable star of this polytrope has a baryon mass of "
+        raise UserInputError(f"no stable star of this EOS has a baryon mass of "
                              f"{baryon_mass:g} Msun (the most massive one has {mb_max:.4f})")
     rc = brentq(lambda r: tov.tov_figures(eos, r)[1] - baryon_mass, 1e-7, rc_max, xtol=1e-14)
     star = tov.solve_tov(eos, rc)
-    return math.log1p(gamma / (gamma - 1.0) * K * rc ** (gamma - 1.0)), star
+    h = 1.0 + eos.eps_cold(rc).item() + eos.p_cold(rc).item() / rc
+    return math.log(h), star
 
 
 def parameter_files(req):
     """{file name: text} of LORENE's Bin_star parameter files, and the isolated-star radii [km]
     (areal R of the TOV star of each baryon mass) used to refuse touching stars."""
     h, radii = [], []
+    eos = req.eos()
     for mb in req.baryon_mass:
-        hc, star = initial_enthalpy(req.K, req.gamma, mb)
+        hc, star = initial_enthalpy(eos, mb)
         h.append(hc)
         radii.append(units.code_to_lorene_km(star.R_iso))
     if req.separation_km <= 1.1 * (radii[0] + radii[1]):
         raise UserInputError(f"at a separation of {req.separation_km:g} km the stars (isotropic "
                              f"radii {radii[0]:.2f} and {radii[1]:.2f} km) touch or nearly "
                              f"touch: use more than {1.1 * (radii[0] + radii[1]):.1f} km")
-    eos, grid = _eos_file(req), _grid_file(req)
-    return {"par_eos1.d": eos, "par_eos2.d": eos, "par_grid1.d": grid, "par_grid2.d": grid,
+    eos_text, grid = _eos_file(req), _grid_file(req)
+    return {"par_eos1.d": eos_text, "par_eos2.d": eos_text, "par_grid1.d": grid, "par_grid2.d": grid,
             "par_init.d": _init_file(req, h), "parcoal.d": _coal_file(req)}, radii
 
 
@@ -342,10 +379,31 @@ def figures_in_code_units(fig):
     return {"omega": units.lorene_omega_to_code(fig["omega"]),
             "separation": units.lorene_km_to_code(fig["dist"]),
             "baryon_mass": [fig["mass1_b"], fig["mass2_b"]],
-            "adm_mass": fig["mass_adm"], "angular_momentum": fig["angu_mom"],
-            "K": [units.lorene_kappa_to_K(fig["kappa_poly1"], fig["gamma_poly1"]),
-                  units.lorene_kappa_to_K(fig["kappa_poly2"], fig["gamma_poly2"])],
-            "gamma": [fig["gamma_poly1"], fig["gamma_poly2"]]}
+            "adm_mass": fig["mass_adm"], "angular_momentum": fig["angu_mom"]}
+
+
+def solution_eos(fig, eos=None):
+    """Our EOS of a LORENE solution: its polytrope (from LORENE's figures), or for any other
+    EOS the one given, which must be that the solution was made with (a piecewise polytrope
+    made by this program: sphincs-id bns --eos SLy)."""
+    from stages.physics.eos import make_eos
+
+    g1, g2 = fig["gamma_poly1"], fig["gamma_poly2"]
+    if g1 == 0.0 or g2 == 0.0:
+        if eos is None or eos.kind != "piecewise":
+            raise UserInputError(f"the LORENE solution uses the EOS {fig['eos_name1']}, not a "
+                                 f"polytrope: give the piecewise polytrope it was made with "
+                                 f"(e.g. --eos SLy)")
+        return eos
+    if g1 != g2 or fig["kappa_poly1"] != fig["kappa_poly2"]:
+        raise UserInputError("the LORENE solution has two different EOSs; only a common one is "
+                             "imported")
+    poly = make_eos("polytrope", K=units.lorene_kappa_to_K(fig["kappa_poly1"], g1), gamma=g1)
+    if eos is not None and (eos.kind != "polytrope" or not np.allclose(
+            eos.table[2:], poly.table[2:], rtol=1e-9)):
+        raise UserInputError(f"the LORENE solution is the polytrope K = {poly.params['K']:.6g}, "
+                             f"gamma = {g1:g}, not the EOS given ({eos.name})")
+    return poly
 
 
 # --- the solution on the nested mesh -----------------------------------------------------------
@@ -370,32 +428,42 @@ def default_layout(fig, levels=None, points=64, outer=None, symmetry="bitant"):
     return MeshLayout(levels=levels, points=points, outer=outer, symmetry=symmetry)
 
 
-def import_grid(resu, workdir, layout=None, **layout_options):
-    """(layout, data (levels, len(bns.BNS_FIELDS), ...), LORENE's figures) of `resu` sampled on
-    every level of the mesh (default_layout unless `layout` is given)."""
+def import_grid(resu, workdir, layout=None, eos=None, **layout_options):
+    """(layout, data (levels, len(bns.BNS_FIELDS), ...), LORENE's figures, our EOS of the
+    solution (solution_eos)) of `resu` sampled on every level of the mesh (default_layout
+    unless `layout` is given)."""
     from stages.initial_data import bns
 
     _, fig = evaluate(resu, np.zeros((1, 3)), workdir)
-    if fig["gamma_poly1"] == 0.0 or fig["gamma_poly2"] == 0.0:
-        raise UserInputError(f"{resu} uses a non-polytropic EOS ({fig['eos_name1']}); only "
-                             f"LORENE polytropes are imported")
-    if fig["gamma_poly1"] != fig["gamma_poly2"] or fig["kappa_poly1"] != fig["kappa_poly2"]:
-        raise UserInputError(f"{resu} has two different EOSs; only a common polytrope is imported")
+    eos = solution_eos(fig, eos)
     layout = layout or default_layout(fig, **layout_options)
     data = bns.sample_on_mesh(layout, lambda x: evaluate(resu, x, workdir)[0])
-    return layout, data, fig
+    return layout, data, fig, eos
 
 
-def grid_attrs(fig, resu):
-    """Root attributes of a LORENE grid file: what it is, its EOS in code units, LORENE's figures."""
+def grid_attrs(fig, resu, eos):
+    """Root attributes of a LORENE grid file: what it is, its EOS (eos_kind, eos_name,
+    eos_parameters as EOS.to_attrs writes them), LORENE's figures."""
     code = figures_in_code_units(fig)
+    e = eos.to_attrs()
     attrs = {"initial_data": "lorene_bin_ns", "lorene_resu": str(resu),
-             "eos_kind": "polytrope", "eos_K": code["K"][0], "eos_gamma": code["gamma"][0],
+             "eos_kind": e["kind"], "eos_name": e["name"], "eos_parameters": e["parameters"],
              "lorene_omega_code": code["omega"], "lorene_separation_code": code["separation"]}
     for key, value in fig.items():
         if key != "npoints":
             attrs[f"lorene_{key}"] = value
     return attrs
+
+
+def attrs_eos(attrs):
+    """The EOS of a grid file's attributes (grid_attrs; files before the piecewise binaries
+    hold eos_K and eos_gamma of their polytrope)."""
+    from stages.physics.eos import eos_from_attrs, make_eos
+
+    if "eos_parameters" in attrs:
+        return eos_from_attrs({"kind": attrs["eos_kind"], "name": attrs["eos_name"],
+                               "parameters": attrs["eos_parameters"]})
+    return make_eos("polytrope", K=float(attrs["eos_K"]), gamma=float(attrs["eos_gamma"]))
 
 
 def check_report(layout, data, attrs, fd_order=4, particles=None, kernel="wendland_c6"):
@@ -406,12 +474,12 @@ def check_report(layout, data, attrs, fd_order=4, particles=None, kernel="wendla
     T_munu mapped to the mesh (bns.particle_sources), and the MOOD counters of that mapping."""
     from stages.initial_data import bns
 
-    gamma = float(attrs["eos_gamma"])
+    eos = attrs_eos(attrs)
     sources = counters = None
     if particles is not None:
         sources, counters = bns.particle_sources(layout, data, particles, kernel)
-    norms, u = bns.constraint_check(layout, data, gamma, fd_order, sources)
-    ints = bns.integrals(layout, data, gamma)
+    norms, u = bns.constraint_check(layout, data, eos, fd_order, sources)
+    ints = bns.integrals(layout, data, eos)
     m_surf = bns.adm_mass_surface(u, layout)
     lor = {"baryon_mass": [float(attrs["lorene_mass1_b"]), float(attrs["lorene_mass2_b"])],
            "adm_mass": float(attrs["lorene_mass_adm"]), "J": float(attrs["lorene_angu_mom"]),

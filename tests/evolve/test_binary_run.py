@@ -142,3 +142,39 @@ def test_binary_is_refused_by_a_cowling_scene(small_binary, tmp_path):
     r = invoke(evolve_cli, [str(ROOT / "pipelines" / "scenes" / "tov-cowling.toml"), "--initial", str(path),
                             "--out", str(tmp_path / "run")])
     assert r.exit_code == 2 and "only a bssn scene evolves" in r.output, r.output
+
+
+@pytest.fixture(scope="module")
+def sly_binary(tmp_path_factory):
+    """The SLy binary (piecewise polytrope, 2 x 1.3 Msun) by LORENE at 9x7x4 and 2 x 300
+    particles on the same small mesh (about 1 min)."""
+    from tests.conftest import NO_LORENE
+
+    if NO_LORENE is not None:
+        pytest.skip(f"LORENE not installed ({NO_LORENE})")
+    out = tmp_path_factory.mktemp("sly_binary") / "bns.h5"
+    r = invoke(id_cli, ["bns", "--eos", "SLy", "--baryon-mass", "1.4232", "--separation", "45km",
+                        "--resolution", "9", "--particles", "600", "--neighbours", "40",
+                        "--apm-iterations", "5", "--equatorial-symmetry", "--points", "24",
+                        "--json", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    return out, summary["outer"], summary
+
+
+def test_piecewise_polytrope_binary_runs(sly_binary, tmp_path):
+    """Measured: the first H_L2 4.73e-5 against the id's 5.04e-5 (2.6 finest points per
+    isotropic radius of these stars), M_psi at r = 75 2.5610 against LORENE's M_ADM 2.5621."""
+    path, outer, summary = sly_binary
+    with h5py.File(path) as h5:
+        assert json.loads(h5["eos"].attrs["parameters"])["gammas"] == [3.005, 2.988, 2.851]
+    run = tmp_path / "run"
+    scene = str(ROOT / "pipelines" / "scenes" / "bns-merger-sly.toml")
+    r = invoke(evolve_cli, [scene, *_mesh(outer), "--initial", str(path), "--out", str(run)])
+    assert r.exit_code == 0, r.output
+    ds = read_timeseries(run / "diagnostics.nc")
+    nu = ds["baryon_number"].values
+    assert np.all(nu == nu[0]) and np.all(np.isfinite(ds["H_L2"].values))
+    of_id = summary["checks"]["constraints"]["particle_matter"]["H_L2"]
+    assert ds["H_L2"].values[0] == pytest.approx(of_id, rel=0.1)
+    assert ds["M_psi_r75"].values[0] == pytest.approx(summary["lorene"]["mass_adm"], rel=2e-3)

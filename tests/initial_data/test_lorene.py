@@ -90,8 +90,8 @@ def test_missing_or_foreign_resu_is_refused_in_one_sentence(tmp_path):
 
 
 def test_eos_the_driver_cannot_express_and_touching_stars(tmp_path):
-    r = run(id_cli, ["bns", "--eos", "SLy", "-o", str(tmp_path / "g.nc")])
-    assert r.exit_code == 2 and "polytrope" in r.output
+    r = run(id_cli, ["bns", "--eos", "hybrid", "-o", str(tmp_path / "g.nc")])
+    assert r.exit_code == 2 and "piecewise polytrope" in r.output
     r = run(id_cli, ["bns", "--K", "123.719", "--separation", "20km", "--resolution", "9",
                      "-o", str(tmp_path / "g.nc")])
     assert r.exit_code == 2 and "touch" in r.output
@@ -113,8 +113,8 @@ def imported9(binary9, tmp_path_factory):
     wd = tmp_path_factory.mktemp("import9")
     out = {}
     for points in (32, 64):
-        layout, data, fig = lorene.import_grid(resu, wd, points=points)
-        out[points] = (layout, data, lorene.grid_attrs(fig, resu))
+        layout, data, fig, eos = lorene.import_grid(resu, wd, points=points)
+        out[points] = (layout, data, lorene.grid_attrs(fig, resu, eos))
     return out
 
 
@@ -170,7 +170,7 @@ def test_imported_data_satisfy_the_constraints(imported9):
     flipped = data.copy()
     for d in "xyz":
         flipped[:, bns.BNS_FIELDS.index(f"U_{d}")] *= -1.0
-    bad = bns.constraint_check(layout, flipped, 2.0)[0]["lorene_matter"]["M_L2"]
+    bad = bns.constraint_check(layout, flipped, lorene.attrs_eos(attrs))[0]["lorene_matter"]["M_L2"]
     assert bad > 5.0 * m[32]
 
 
@@ -322,3 +322,30 @@ def test_constraints_with_the_particles_matter(particles9):
     assert rep["star1"]["baryon_number_rel_error"] == pytest.approx(0.0, abs=1e-14)
     assert rep["star2"]["apm"]["mirrored"] is True
     assert rep["grid"]["constraints"]["particle_matter"]["H_L2"] == pytest.approx(h_p, rel=1e-12)
+
+
+def test_piecewise_polytrope_parameter_file():
+    """LORENE's Eos_multi_poly (type 110) for Read et al.'s SLy: the densest crust piece, the
+    core indices, log10(p1/c^2) in g/cm^3, and the initial enthalpy ln(1 + eps + P/rho) of our
+    SLy TOV star of that baryon mass."""
+    from scipy.optimize import brentq
+
+    from stages.initial_data import tov
+    from stages.physics.eos import PRESETS, SLY_CRUST, make_eos
+
+    req = lorene.BinaryRequest(pieces=PRESETS["SLy"], baryon_mass=(1.4232, 1.4232),
+                               separation_km=45.0, resolution=9)
+    assert req.eos().name == "piecewise" and req.eos().kind == "piecewise"
+    files, _ = lorene.parameter_files(req)
+    eos = [line.split("\t")[0] for line in files["par_eos1.d"].splitlines()]
+    assert eos[0] == "110" and int(eos[2]) == 4
+    assert [float(g) for g in eos[3:7]] == [SLY_CRUST[-1][0], 3.005, 2.988, 2.851]
+    assert float(eos[7]) == SLY_CRUST[-1][1]
+    assert float(eos[8]) == pytest.approx(34.384 - 2 * np.log10(units.C_CGS), rel=1e-15)
+    assert [float(r) for r in eos[9:11]] == [14.7, 15.0] and eos[12:] == ["0."] * 3
+    sly = make_eos("SLy")
+    hc = float(files["par_init.d"].splitlines()[4].split()[0])
+    rc_max = tov.maximum_mass(sly)[1]
+    rho_c = brentq(lambda r: tov.tov_figures(sly, r)[1] - 1.4232, 1e-6, rc_max, xtol=1e-14)
+    assert hc == pytest.approx(np.log(1 + sly.eps_cold(rho_c).item()
+                                      + sly.p_cold(rho_c).item() / rho_c), rel=1e-12)
