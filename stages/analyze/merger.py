@@ -5,8 +5,8 @@ From a run directory of a binary (binary.h5: LORENE's M_ADM, J, Omega):
   * the (2,2) strain at null infinity (gw_report.gw_analysis, psi4 by default, cut off at
     OMEGA0_FRACTION of LORENE's 2 Omega) and from it
     the merger time t_merger (the peak of |h22|, in retarded time), the GW frequency
-    f = -d(phase)/dt / 2 pi early in the inspiral (the median over INSPIRAL_WINDOW after the
-    junk radiation of the first T_JUNK) and at the peak;
+    f = -d(phase)/dt / 2 pi early in the inspiral (the slope of the phase fitted over
+    INSPIRAL_WINDOW after the junk radiation of the first T_JUNK) and at the peak;
   * f2, the main peak of the |FFT| of h22 over the post-merger signal (from T_POST after the
     peak), when a remnant star lives at least POST_MIN; null when the record is shorter or a
     horizon forms before that;
@@ -16,14 +16,16 @@ From a run directory of a binary (binary.h5: LORENE's M_ADM, J, Omega):
   * for a black hole (a [horizons] record): its first time, Christodoulou mass and spin at
     the last find, and the baryon mass outside it that is bound (M_disk);
   * ejecta (from the snapshots): mass, mean asymptotic speed (ejecta.analyse, geodesic);
+  * the (2,2) phase of psi4 against that of the particles' quadrupole formula through the
+    inspiral (from T_JUNK to T_POST/2 before the peak): their offset and largest departure;
   * baryon_drift: (live + swallowed) / initial - 1 over the run, which is 0 to round-off;
   * the ADM mass (conformal flux) and J_z of the outermost output.adm_radii sphere at the
     first and last row, and their change, against E_gw and J_gw.
 A record too short for the fixed-frequency integration (two periods of its cut-off, about
 5.6 ms for the default binary) gets null GW figures and a gw_note that says so, so that the
 pieces of a long run can be analysed as they come.
-Checks: the early f_GW against twice LORENE's orbital frequency (within F_GW_TOL), and with a
-black hole M_BH + M_disk + E_gw against M_ADM (within 2 %) and chi in (0.6, 0.9).
+Checks: the early f_GW against twice LORENE's orbital frequency (within F_GW_TOL), the
+phases of psi4 and the quadrupole formula (within PHASE_TOL), and with a black hole M_BH + M_disk + E_gw against M_ADM (within 2 %) and chi in (0.6, 0.9).
 """
 
 from math import pi
@@ -36,11 +38,12 @@ from stages.analyze.gw_report import gw_analysis
 from stages.analyze.waveform import uniform
 from stages.errors import UserInputError
 from stages.io.binary_file import read_binary
+from stages.io.gw_file import QUADRUPOLE
 from stages.io.timeseries import read_timeseries
 from stages.physics import units
 
 T_JUNK = units.ms_to_code(0.5)  # the initial data's burst of junk radiation
-INSPIRAL_WINDOW = units.ms_to_code(1.0)
+INSPIRAL_WINDOW = units.ms_to_code(2.0)
 T_POST = units.ms_to_code(1.0)  # after the peak: the remnant's transient
 POST_MIN = units.ms_to_code(2.0)  # the shortest post-merger signal that gives f2
 F_GW_TOL = 0.05
@@ -49,6 +52,9 @@ F_GW_TOL = 0.05
 # post-merger signal, higher in frequency and in psi4, dominates the spectrum
 OMEGA0_FRACTION = 0.6
 MASS_TOL = 0.02
+# psi4 and the quadrupole formula: the (2,2) phases may drift apart through the inspiral by
+# at most this (coordinate quantities and the Newtonian formula in a strong field)
+PHASE_TOL = 0.5
 CHI_RANGE = (0.6, 0.9)
 
 
@@ -69,9 +75,14 @@ def gw_figures(h22, t_junk=T_JUNK, window=INSPIRAL_WINDOW, t_post=T_POST, post_m
     i = int(np.argmax(amp))
     t_merger = float(t[i])
     f_hz = 1e3 * np.abs(units.frequency_code_to_khz(h22.frequency))
-    # retarded time 0 is where the run began to radiate (psi4 before it is the light travel)
+    # retarded time 0 is where the run began to radiate (psi4 before it is the light travel);
+    # the early frequency is the slope of a straight line through the phase, which averages
+    # out the ringing of the integration and the junk that the instantaneous one shows
     early = (t >= t_junk) & (t <= min(t_junk + window, t_merger))
-    f_initial = float(np.median(f_hz[early])) if early.any() else None
+    f_initial = None
+    if np.count_nonzero(early) >= 8:
+        slope = np.polyfit(t[early], np.unwrap(np.angle(h22.values[early])), 1)[0]
+        f_initial = float(1e3 * abs(units.frequency_code_to_khz(slope)))
     end = t[-1] if t_bh is None else min(t[-1], t_bh)
     f2 = None
     if end - (t_merger + t_post) >= post_min:
@@ -130,6 +141,13 @@ def merger_report(run_dir, source="psi4", extrapolate=None, radius=None, omega0=
               "M_adm_initial": binary["M_adm"], "J_adm_initial": binary["J_adm"],
               "bh": None, "M_disk": None, "baryon_drift": _baryon_drift(ds)}
     report |= _adm_change(ds)
+    report["quadrupole_phase"] = None
+    if gw is not None and source == "psi4" and all(k in ds for k in QUADRUPOLE):
+        quad = gw_analysis(run, source="quadrupole", mass=binary["M_adm"])
+        q22 = next(h for h in quad.strain if (h.l, h.m) == (2, 2))
+        report["quadrupole_phase"] = phase_difference(
+            next(h for h in gw.strain if (h.l, h.m) == (2, 2)), q22, T_JUNK,
+            figures["t_merger"] - 0.5 * T_POST)
     if bh is not None:
         report["bh"] = {"t_ms": units.code_to_ms(bh["t"]), "M": bh["M"], "chi": bh["chi"]}
     ejecta = _ejecta(run)
@@ -166,6 +184,22 @@ def _adm_change(ds):
     return {"adm_radius": float(r), "M_adm_surface": [float(m[0]), float(m[-1])],
             "J_adm_surface": [float(j[0]), float(j[-1])],
             "M_adm_change": float(m[-1] - m[0]), "J_adm_change": float(j[-1] - j[0])}
+
+
+def phase_difference(h, q, t_start, t_end):
+    """The (2,2) phases of h (psi4's, at retarded time u) and q (the quadrupole formula's, at
+    the coordinate time of emission, read as u) over [t_start, t_end]: their mean difference
+    and the largest departure from it (rad), or None with fewer than 8 samples there."""
+    sel = (h.t >= t_start) & (h.t <= t_end)
+    if np.count_nonzero(sel) < 8 or t_start < q.t[0] or t_end > q.t[-1]:
+        return None
+    t = h.t[sel]
+    qv = np.interp(t, q.t, q.values.real) + 1j * np.interp(t, q.t, q.values.imag)
+    d = np.unwrap(np.angle(h.values[sel] * np.conj(qv)))
+    mean = float(np.mean(d))
+    return {"window_ms": [units.code_to_ms(t_start), units.code_to_ms(t_end)],
+            "offset_rad": mean, "max_departure_rad": float(np.max(np.abs(d - mean))),
+            "tolerance_rad": PHASE_TOL}
 
 
 def _black_hole(run):
@@ -207,6 +241,11 @@ def _checks(report, binary):
         checks["mass_budget"] = {"error": err, "tolerance": MASS_TOL, "pass": abs(err) <= MASS_TOL}
         checks["bh_spin"] = {"chi": bh["chi"], "range": list(CHI_RANGE),
                              "pass": CHI_RANGE[0] <= bh["chi"] <= CHI_RANGE[1]}
+    qp = report.get("quadrupole_phase")
+    if qp is not None:
+        checks["psi4_vs_quadrupole_phase"] = {"max_departure_rad": qp["max_departure_rad"],
+                                              "tolerance_rad": PHASE_TOL,
+                                              "pass": qp["max_departure_rad"] <= PHASE_TOL}
     checks["baryon_number"] = {"drift": report["baryon_drift"], "pass":
                                report["baryon_drift"] < 1e-12}
     return checks

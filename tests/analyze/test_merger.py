@@ -27,6 +27,7 @@ TAU = units.ms_to_code(1.5)
 A0, R = 1e-2, 1000.0
 M_ADM = 2.9986
 DT = 0.25
+QUAD_PHASE = 0.3  # rad, the quadrupole strain's phase behind psi4's
 # the analysis' retarded time u = t - r_*(areal radius of r = R about M_ADM)
 R_STAR = tortoise(areal_radius(R, M_ADM), M_ADM)
 
@@ -55,9 +56,15 @@ def make_merger_run(path, span=T_END + R_STAR):
     H = np.where(u > 0.0, strain(np.maximum(u, 0.0)), 0.0)
     rpsi4 = np.gradient(np.gradient(H, DT), DT)
     path.mkdir(parents=True)
+    # the quadrupole formula's record at coordinate time: the same (2,2) strain, emitted at t,
+    # turned by QUAD_PHASE (r h22 = sqrt(4 pi/5) (Ixx'' - Iyy'' - 2i Ixy''), Iyy'' = -Ixx'')
+    q = np.where(t > 0.0, strain(t), 0.0) * np.exp(-1j * QUAD_PHASE) / np.sqrt(4 * pi / 5)
+    iddot = {"xx": q.real / 2, "yy": -q.real / 2, "xy": -q.imag / 2, "xz": 0 * t, "yz": 0 * t,
+             "zz": 0 * t}
     write_timeseries(path / "diagnostics.nc",
-                     [{"time": tk, "step": i, "baryon_number": 3.25} for i, tk in enumerate(t)],
-                     {"scene": "bns-merger"})
+                     [{"time": tk, "step": i, "baryon_number": 3.25,
+                       **{f"quadrupole_Iddot_{c}": float(iddot[c][i]) for c in iddot}}
+                      for i, tk in enumerate(t)], {"scene": "bns-merger"})
     modes = modes_list(2)
     values = np.zeros((t.size, 1, len(modes)), dtype=complex)
     values[:, 0, modes.index((2, 2))] = rpsi4 / R
@@ -92,20 +99,28 @@ def merger_run(tmp_path_factory):
 
 def test_merger_figures_of_a_synthetic_record(merger_run, tmp_path):
     png = tmp_path / "merger.png"
-    r = CliRunner().invoke(analyze.main, ["merger", str(merger_run), "--json", "--plot", str(png)],
-                           catch_exceptions=False)
+    # the record's r psi4 is H''(u) without the 1/r terms of a wave equation's solution, so it
+    # is taken as it is (no extrapolation)
+    r = CliRunner().invoke(analyze.main, ["merger", str(merger_run), "--extrapolate", "none",
+                                          "--json", "--plot", str(png)], catch_exceptions=False)
     assert r.exit_code == 0, r.output
     rep = json.loads(r.stdout)
     assert rep["t_merger_ms"] == pytest.approx(8.0, abs=0.02)
-    # the median over u = 0.5 ... 1.5 ms; measured +1.2 %, the fixed-frequency integration's
-    # ringing from the signal's start
-    assert rep["f_gw_initial_Hz"] == pytest.approx(F0 + (FM - F0) / 8.0**3, rel=0.02)
+    # the mean over u = 0.5 ... 2.5 ms (the phase's slope), 608.6 Hz; measured 603.9 (the
+    # integration's start-up ringing, +-4 % in the instantaneous frequency over 1.5 ms, is
+    # what the fit averages)
+    mean = F0 + (FM - F0) * (2.5**4 - 0.5**4) / (4 * 2.0 * 8.0**3)
+    assert rep["f_gw_initial_Hz"] == pytest.approx(mean, rel=0.015)
     assert rep["f_gw_merger_Hz"] == pytest.approx(FM, rel=0.05)
     assert rep["f2_Hz"] == pytest.approx(F2, rel=0.02)
     assert rep["checks"]["f_gw_initial_vs_lorene"]["pass"]
     assert rep["M_ej"] == pytest.approx(0.17, rel=1e-12) and rep["bh"] is None
     assert rep["baryon_drift"] == 0.0 and rep["checks"]["baryon_number"]["pass"]
     assert rep["E_gw"] > 0.0 and rep["J_gw"] > 0.0
+    qp = rep["quadrupole_phase"]
+    assert qp["offset_rad"] == pytest.approx(QUAD_PHASE, abs=0.02)
+    # measured 0.097: psi4's strain rings at its start as above, the quadrupole's does not
+    assert qp["max_departure_rad"] < 0.15 and rep["checks"]["psi4_vs_quadrupole_phase"]["pass"]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
