@@ -120,6 +120,14 @@ def _run_to_end(run, ckpt, out, progress, position, star=False):
         click.echo(f"ended early: {run.ended}")
     when = f"{t:.6g} ({code_to_ms(t):.4g} ms)" if star else f"{t:.6g}"
     click.echo(f"reached t = {when} after {steps} steps in {run.wall:.1f} s; run directory {out}")
+    background = getattr(run, "star", None)
+    if background and "binary" in background and run.rows and "H_L2" in run.rows[0]:
+        from stages.evolve.binary_start import describe
+
+        first = run.rows[0]
+        click.echo(f"{describe(background)}; constraints at t = {first['time']:.4g}: H_L2 "
+                   f"{first['H_L2']:.3e}, M_L2 {first['M_L2']:.3e} (sphincs-analyze id on this "
+                   f"mesh gives those of the particles' matter)")
 
 
 def run_class(scene):

@@ -62,6 +62,7 @@ def binary_run(small_binary, tmp_path_factory):
     run = tmp_path_factory.mktemp("binary_run") / "run"
     r = invoke(evolve_cli, [SCENE, *_mesh(outer), "--initial", str(path), "--out", str(run)])
     assert r.exit_code == 0, r.output
+    assert "binary: M_ADM" in r.output and "constraints at t = 0: H_L2" in r.output
     return run
 
 
