@@ -246,13 +246,16 @@ apm-transient:
 # of bns-lorene-reference), BNS_RES particles placed by the APM at 300 neighbours with the grid
 # file on the scene's mesh, then scenes/bns-merger.toml evolved to BNS_T in restartable pieces:
 # a run that has a checkpoint continues from it, and wall.txt collects the wall time of each
-# piece; then each run's merger analysis (merger.json, merger.png) and the summary of all
+# piece; then each run's merger analysis (merger.json, merger.png), density slices
+# (density_xy_snap_NNNNNN.png, density_xz_...) and the summary of all
 # (results/bns-merger.json). BNS_EXTRA adds scene overrides, BNS_ANALYZE options of
 # sphincs-analyze merger (e.g. --radius 100 while the wave has not yet reached 200 M).
 BNS_RES ?= 20000
 BNS_T ?= 12 ms
 BNS_EXTRA ?=
 BNS_ANALYZE ?=
+# the density in the orbital and the x-z plane at these times (the nearest snapshots)
+BNS_RENDER_T ?= 0,0.25 ms,0.5 ms,1 ms,2 ms,4 ms,6 ms,8 ms,10 ms,12 ms
 BNS_DIR = $(OUT)/bns-merger
 BNS_LORENE = $(OUT)/bns-ref/45_17.lorene/resu.d
 bns-merger: $(OUT)/bns-ref/45_17.json
@@ -263,7 +266,9 @@ bns-merger: $(OUT)/bns-ref/45_17.json
 	  /usr/bin/env time -a -f %e -o $$d/wall.txt sphincs-evolve scenes/bns-merger.toml \
 	    $$( [ -f $$d/run/checkpoint.h5 ] && echo --restart || echo --initial $$d/bns.h5 ) \
 	    --out $$d/run scene.t_end="$(BNS_T)" $(BNS_EXTRA) && \
-	  sphincs-analyze merger $$d/run --json $(BNS_ANALYZE) --plot $$d/merger.png > $$d/merger.json \
+	  sphincs-analyze merger $$d/run --json $(BNS_ANALYZE) --plot $$d/merger.png > $$d/merger.json && \
+	  for pl in xy xz; do sphincs-analyze render $$d/run --quantity density --plane $$pl --log \
+	    --half-width 40 --times "$(BNS_RENDER_T)" --out $$d/density_$$pl.png || exit 1; done \
 	    || exit 1; \
 	done
 	python scripts/merger_summary.py results/bns-merger.json \
