@@ -11,8 +11,9 @@ Each stage evaluation (METHOD.md 4):
   4. the SPH right-hand side.
 After each stage the BSSN state gets its algebraic constraints and ghosts, after the step the
 restriction (stages.spacetime.bssn_evolution). Initial metric: the star's TOV solution as BSSN
-variables (K_ij = 0, beta = 0). The run directory adds metric.nc (the BSSN state at the last
-checkpoint, written right after checkpoint.h5 and with its time; a restart continues from the
+variables (K_ij = 0, beta = 0), or for a LORENE binary's particle file its LORENE metric
+(stages.evolve.binary_start; the run then holds binary.h5 where a star's holds star.h5).
+The run directory adds metric.nc (the BSSN state at the last checkpoint, written right after checkpoint.h5 and with its time; a restart continues from the
 pair) to the particle driver's files, and the diagnostics (a row every
 output.diagnostics_every, every step by default) add the minimum lapse on the mesh,
 the constraint norms when output.diagnostics asks for "constraints" (a Ricci pass over every
@@ -44,7 +45,7 @@ import numpy as np
 from stages.coupling.tmunu import map_to_mesh, mesh_sources, particle_tmunu, vacuum_counts
 from stages.errors import SimulationError, UserInputError
 from stages.evolve import binary_start
-from stages.evolve.driver import Run, _check_cold_eos
+from stages.evolve.driver import Run, check_cold_eos
 from stages.evolve.geodesic_particles import GeodesicParticles, hand_over
 from stages.evolve.removal import SwallowedAccount
 from stages.evolve.run_common import HorizonRecord, Psi4Record, RowSchedule
@@ -132,7 +133,7 @@ class CoupledRun(Run):
     def _from_binary(cls, scene, path, outdir, progress):
         """A LORENE binary's particles and metric (stages.evolve.binary_start)."""
         arrays, eos_attrs, attrs = binary_start.read_binary_particles(path)
-        _check_cold_eos(scene, eos_attrs, path)
+        check_cold_eos(scene, eos_attrs, path)
         layout = MeshLayout.from_scene(scene["grid"])
         x = np.ascontiguousarray(arrays["position"], dtype=np.float64)
         v, nu = arrays["velocity"], arrays["baryon_number"]

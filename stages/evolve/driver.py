@@ -126,7 +126,7 @@ class Run:
         if not record["particles"]:
             raise UserInputError(f"{path} holds no particles; make them with sphincs-id tov "
                                  f"--particles N")
-        _check_cold_eos(scene, record["eos"], path)
+        check_cold_eos(scene, record["eos"], path)
         star = TOVStar.from_record(record)
         layout = MeshLayout.from_scene(scene["grid"])
         spacetime = cls._spacetime_for(scene, star, layout, record, grid)
@@ -438,7 +438,7 @@ def _check_eos(scene, eos_attrs, path):
                               f"{eos.to_attrs()['parameters']}")
 
 
-def _check_cold_eos(scene, eos_attrs, path):
+def check_cold_eos(scene, eos_attrs, path):
     """A star may be evolved with a hot extension (ideal_gas, hybrid) of the cold EOS it was
     built with: the cold curves must agree."""
     star_eos = eos_from_attrs(eos_attrs)
