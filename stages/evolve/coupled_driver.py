@@ -13,8 +13,9 @@ After each stage the BSSN state gets its algebraic constraints and ghosts, after
 restriction (stages.spacetime.bssn_evolution). Initial metric: the star's TOV solution as BSSN
 variables (K_ij = 0, beta = 0), or for a LORENE binary's particle file its LORENE metric
 (stages.evolve.binary_start; the run then holds binary.h5 where a star's holds star.h5).
-The run directory adds metric.nc (the BSSN state at the last checkpoint, written right after checkpoint.h5 and with its time; a restart continues from the
-pair) to the particle driver's files, and the diagnostics (a row every
+The run directory adds metric.nc (the BSSN state at the last checkpoint, written right after
+checkpoint.h5 and with its time; a restart continues from the pair) to the particle driver's
+files, and the diagnostics (a row every
 output.diagnostics_every, every step by default) add the minimum lapse on the mesh,
 the constraint norms when output.diagnostics asks for "constraints" (a Ricci pass over every
 level), and, with a [gw] table, the psi4 modes on spheres outside the star.
