@@ -85,28 +85,26 @@ def d2(u, v, i, j, k, a, b, order):
         s3 = u[v, i + 3 * di, j + 3 * dj, k + 3 * dk] + u[v, i - 3 * di, j - 3 * dj, k - 3 * dk]
         return (-490.0 * u[v, i, j, k] + 270.0 * s1 - 27.0 * s2 + 2.0 * s3) / 180.0
     ei, ej, ek = _step(b)
-    # the sum over the offsets m along a written out, so that every offset is a constant
+    # the product of the first-derivative stencils along a and b, every offset pair written
+    # out as a constant: sum_mn w_m w_n cross(m a, n b) (Fornberg weights 8, -1 / 12 and
+    # 45, -9, 1 / 60). Numba-level inlining of _cross keeps the k loop vectorised; a helper
+    # left to LLVM was not inlined on one machine (pass 1b 8x slower, Zen 3)
+    c11 = _cross(u, v, i, j, k, di, dj, dk, ei, ej, ek)
+    c12 = _cross(u, v, i, j, k, di, dj, dk, 2 * ei, 2 * ej, 2 * ek)
+    c21 = _cross(u, v, i, j, k, 2 * di, 2 * dj, 2 * dk, ei, ej, ek)
+    c22 = _cross(u, v, i, j, k, 2 * di, 2 * dj, 2 * dk, 2 * ei, 2 * ej, 2 * ek)
     if order == 4:
-        return (8.0 * _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 1, 4)
-                - _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 2, 4)) / 144.0
-    return (45.0 * _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 1, 6)
-            - 9.0 * _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 2, 6)
-            + _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, 3, 6)) / 3600.0
+        return (64.0 * c11 - 8.0 * (c12 + c21) + c22) / 144.0
+    c13 = _cross(u, v, i, j, k, di, dj, dk, 3 * ei, 3 * ej, 3 * ek)
+    c31 = _cross(u, v, i, j, k, 3 * di, 3 * dj, 3 * dk, ei, ej, ek)
+    c23 = _cross(u, v, i, j, k, 2 * di, 2 * dj, 2 * dk, 3 * ei, 3 * ej, 3 * ek)
+    c32 = _cross(u, v, i, j, k, 3 * di, 3 * dj, 3 * dk, 2 * ei, 2 * ej, 2 * ek)
+    c33 = _cross(u, v, i, j, k, 3 * di, 3 * dj, 3 * dk, 3 * ei, 3 * ej, 3 * ek)
+    return (2025.0 * c11 - 405.0 * (c12 + c21) + 45.0 * (c13 + c31) + 81.0 * c22
+            - 9.0 * (c23 + c32) + c33) / 3600.0
 
 
-@numba.njit(cache=True)  # LLVM inlines it; numba-level inlining made pass 1b compile for 35 s
-def _mixed(u, v, i, j, k, di, dj, dk, ei, ej, ek, m, order):
-    """The first-derivative stencil along b of the difference at +-m along a (no weights)."""
-    ai, aj, ak = m * di, m * dj, m * dk
-    t1 = _cross(u, v, i, j, k, ai, aj, ak, ei, ej, ek)
-    t2 = _cross(u, v, i, j, k, ai, aj, ak, 2 * ei, 2 * ej, 2 * ek)
-    if order == 4:
-        return 8.0 * t1 - t2
-    t3 = _cross(u, v, i, j, k, ai, aj, ak, 3 * ei, 3 * ej, 3 * ek)
-    return 45.0 * t1 - 9.0 * t2 + t3
-
-
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _cross(u, v, i, j, k, ai, aj, ak, bi, bj, bk):
     """u(+A + B) - u(+A - B) - u(-A + B) + u(-A - B) for the offsets A, B: the building block of
     a mixed derivative, exactly zero for a constant."""
