@@ -53,6 +53,8 @@ x-planes at a time (so scratch stays bounded on big levels):
          with `ko_lapse` the strength rises where the lapse is small (`lapse_dissipation`).
 The stencil passes call the fd helpers with the axes spelt out as constants: the offsets then
 fold and the innermost loop vectorises (a loop over the axis made them about 10x slower).
+numba's cache of these kernels is keyed on this file, not on fd.py, whose helpers they inline:
+a change there needs this file touched (or the cache cleared) to take effect.
 Ghost points of `out` are never written: filling them is the caller's job (boundaries,
 prolongation). The puncture must not sit on a point (W > 0): cell-centred meshes ensure that.
 A Workspace made once per level shape and passed to every call keeps allocations out of the
