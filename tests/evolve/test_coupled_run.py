@@ -96,7 +96,7 @@ def test_coupled_restart_continues_exactly_and_refusals(star, tmp_path):
     ta, tb = (read_timeseries(tmp_path / d / "diagnostics.nc")["time"].values for d in "ab")
     assert np.array_equal(ta, tb) and len(ta) >= 2
     r = run("gw.radii=[5.0]", "--initial", str(star), "--out", str(tmp_path / "c"))
-    assert r.exit_code == 2 and "outside the star" in r.output
+    assert r.exit_code == 2 and "outside the matter" in r.output
     r = run("grid.outer_boundary=10.0", "--initial", str(star), "--out", str(tmp_path / "c"))
     assert r.exit_code == 2 and "does not fit the mesh" in r.output
     assert not (tmp_path / "c").exists()
