@@ -243,14 +243,17 @@ apm-transient:
 	  $(foreach r,$(APT_RUNS),$(firstword $(subst :, ,$(r))):$(APT_DIR)/star_$(firstword $(subst :, ,$(r))).h5:$(APT_DIR)/run_$(firstword $(subst :, ,$(r))):$(APT_DIR)/wall_$(firstword $(subst :, ,$(r))).txt)
 
 # A binary neutron-star merger (issue 19): the LORENE reference binary (45 km, 17x13x12, the rule
-# of bns-lorene-reference), BNS_RES particles placed by the APM at 300 neighbours with the grid
-# file on the scene's mesh, then scenes/bns-merger.toml evolved to BNS_T in restartable pieces:
-# a run that has a checkpoint continues from it, and wall.txt collects the wall time of each
-# piece; then each run's merger analysis (merger.json, merger.png), density slices
-# (density_xy_snap_NNNNNN.png, density_xz_...) and the summary of all
-# (results/bns-merger.json). BNS_EXTRA adds scene overrides, BNS_ANALYZE options of
-# sphincs-analyze merger (e.g. --radius 100 while the wave has not yet reached 200 M).
-BNS_RES ?= 20000
+# of bns-lorene-reference), then for each resolution of BNS_RES (particles:points per level) the
+# APM particles at 300 neighbours with the grid file on the scene's mesh and scenes/bns-merger.toml
+# evolved to BNS_T in restartable pieces in out/bns-merger/PARTICLES_POINTS: a run that has a
+# checkpoint continues from it, and wall.txt collects the wall time of each piece; then each
+# run's merger analysis (merger.json, merger.png), its ejecta (ejecta.json, ejecta.png: v_inf and
+# polar-angle histograms, origin), density slices (density_xy_snap_NNNNNN.png,
+# density_xz_...) and the summary of all (results/bns-merger.json). The default 20000:64 is the
+# mesh bench-bns times; 10000:48 is the coarse one (about 0.3 h per ms). BNS_EXTRA adds scene
+# overrides, BNS_ANALYZE options of sphincs-analyze merger (e.g. --radius 100 while the wave has
+# not yet reached 200 M).
+BNS_RES ?= 20000:64
 BNS_T ?= 12 ms
 BNS_EXTRA ?=
 BNS_ANALYZE ?=
@@ -259,20 +262,21 @@ BNS_RENDER_T ?= 0,0.25 ms,0.5 ms,1 ms,2 ms,4 ms,6 ms,8 ms,10 ms,12 ms
 BNS_DIR = $(OUT)/bns-merger
 BNS_LORENE = $(OUT)/bns-ref/45_17.lorene/resu.d
 bns-merger: $(OUT)/bns-ref/45_17.json
-	for n in $(BNS_RES); do d=$(BNS_DIR)/$$n; mkdir -p $$d; \
+	for r in $(BNS_RES); do n=$${r%:*}; p=$${r#*:}; d=$(BNS_DIR)/$${n}_$$p; mkdir -p $$d; \
 	  { [ -f $$d/bns.h5 ] || sphincs-id bns --lorene $(BNS_LORENE) --particles $$n \
-	      --neighbours 300 --equatorial-symmetry --levels 6 --points 64 --outer 832 \
+	      --neighbours 300 --equatorial-symmetry --levels 6 --points $$p --outer 832 \
 	      --symmetry bitant --json -o $$d/bns.h5 > $$d/id.json; } && \
 	  /usr/bin/env time -a -f %e -o $$d/wall.txt sphincs-evolve scenes/bns-merger.toml \
 	    $$( [ -f $$d/run/checkpoint.h5 ] && echo --restart || echo --initial $$d/bns.h5 ) \
-	    --out $$d/run scene.t_end="$(BNS_T)" $(BNS_EXTRA) && \
+	    --out $$d/run scene.t_end="$(BNS_T)" grid.points_per_level=$$p $(BNS_EXTRA) && \
 	  sphincs-analyze merger $$d/run --json $(BNS_ANALYZE) --plot $$d/merger.png > $$d/merger.json && \
+	  sphincs-analyze ejecta $$d/run --json --plot $$d/ejecta.png > $$d/ejecta.json && \
 	  for pl in xy xz; do sphincs-analyze render $$d/run --quantity density --plane $$pl --log \
 	    --half-width 40 --times "$(BNS_RENDER_T)" --out $$d/density_$$pl.png || exit 1; done \
 	    || exit 1; \
 	done
 	python scripts/merger_summary.py results/bns-merger.json \
-	  $(foreach n,$(BNS_RES),$(n):$(BNS_DIR)/$(n)/merger.json:$(BNS_DIR)/$(n)/wall.txt)
+	  $(foreach r,$(BNS_RES),$(r):$(BNS_DIR)/$(subst :,_,$(r))/merger.json:$(BNS_DIR)/$(subst :,_,$(r))/wall.txt)
 
 # Collapse of the unstable star (issue 18): scenes/tov-collapse.toml at two resolutions
 # (particles:points per level), each run to its end (every particle swallowed, or

@@ -8,7 +8,7 @@ import sys
 import click
 
 from stages.errors import UserInputError
-from stages.io.common import package_version
+from stages.io.common import git_commit, package_version
 
 
 def guarded(fn):
@@ -16,6 +16,7 @@ def guarded(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        git_commit()  # the code this command started with, for every file it writes
         try:
             return fn(*args, **kwargs)
         except UserInputError as err:
@@ -47,7 +48,10 @@ def print_json(obj):
 
 
 class Progress:
-    """A progress line with ETA on stderr: rewritten in place on a terminal, else every 10 %."""
+    """A progress line with ETA on stderr: rewritten in place on a terminal, else every 10 % of
+    the work or every LOG_EVERY_S of wall time, whichever comes first (a log of a long run)."""
+
+    LOG_EVERY_S = 300.0
 
     def __init__(self, what):
         import time
@@ -56,6 +60,19 @@ class Progress:
         self.t0 = time.perf_counter()
         self.tty = sys.stderr.isatty()
         self.last_decile = -1
+        self.last_line = self.t0
+        self.f0 = None
+
+    def _show(self, line, decile, final):
+        import time
+
+        now = time.perf_counter()
+        if self.tty:
+            click.echo("\r" + line, err=True, nl=final)
+        elif decile > self.last_decile or now - self.last_line >= self.LOG_EVERY_S:
+            self.last_decile = max(decile, self.last_decile)
+            self.last_line = now
+            click.echo(line, err=True)
 
     def __call__(self, i, total, text=""):
         import time
@@ -63,24 +80,20 @@ class Progress:
         elapsed = time.perf_counter() - self.t0
         eta = elapsed / i * (total - i) if i else 0.0
         line = f"{self.what} {i}/{total}  {text}  elapsed {elapsed:.0f} s  ETA {eta:.0f} s"
-        if self.tty:
-            click.echo("\r" + line, err=True, nl=i == total)
-        elif (10 * i) // total > self.last_decile:
-            self.last_decile = (10 * i) // total
-            click.echo(line, err=True)
+        self._show(line, (10 * i) // total, i == total)
 
     def fraction(self, f, text=""):
-        """Progress by a fraction of the work done (0..1), e.g. simulated over requested time."""
+        """Progress by a fraction of the work done (0..1), e.g. simulated over requested time; the
+        ETA is the rate since the first call (a restarted run starts part of the way)."""
         import time
 
         elapsed = time.perf_counter() - self.t0
-        eta = elapsed / f * (1.0 - f) if f > 0 else 0.0
+        if self.f0 is None:
+            self.f0 = f
+        done = f - self.f0
+        eta = elapsed / done * (1.0 - f) if done > 0 else 0.0
         line = f"{self.what}: {text}  {100 * f:5.1f} %  elapsed {elapsed:.0f} s  ETA {eta:.0f} s"
-        if self.tty:
-            click.echo("\r" + line, err=True, nl=False)
-        elif int(10 * f) > self.last_decile:
-            self.last_decile = int(10 * f)
-            click.echo(line, err=True)
+        self._show(line, int(10 * f), False)
 
     def done(self):
         if self.tty:

@@ -5,7 +5,7 @@ the star time reached, the cost per ms, and the projected cost of the next resol
 the particle number per star's radius cubed and half the step: 16x per doubling of 1/h).
 Writes RESULT (results/bns-merger.json) and prints a table.
 
-    python scripts/merger_summary.py RESULT N:MERGER_JSON:WALL...
+    python scripts/merger_summary.py RESULT PARTICLES:POINTS:MERGER_JSON:WALL...
 """
 
 import json
@@ -23,11 +23,11 @@ KEEP = ("t_end_ms", "t_merger_ms", "f_gw_initial_Hz", "f_gw_lorene_Hz", "f_gw_me
 def main(out_json, *runs):
     rows = []
     for spec in runs:
-        n, report, wall = spec.split(":")
+        n, points, report, wall = spec.split(":")
         rep = json.loads(Path(report).read_text())
         pieces = wall_pieces(wall)
         hours_per_ms = sum(pieces) / 3600.0 / rep["t_end_ms"]
-        rows.append({"n_particles": int(n), "wall_s": sum(pieces), "pieces": len(pieces),
+        rows.append({"n_particles": int(n), "points_per_level": int(points), "wall_s": sum(pieces), "pieces": len(pieces),
                      "hours_per_ms": hours_per_ms,
                      "projected_hours_10ms_next_resolution": 16.0 * 10.0 * hours_per_ms,
                      **{k: rep.get(k) for k in KEEP}})
@@ -38,10 +38,10 @@ def main(out_json, *runs):
     def num(x, fmt):
         return format(x, fmt) if x is not None else "-"
 
-    print(f"{'N':>7} {'t [ms]':>7} {'t_mrg':>6} {'f_GW0':>6} {'LORENE':>6} {'f_mrg':>6} "
+    print(f"{'N':>7} {'pts':>4} {'t [ms]':>7} {'t_mrg':>6} {'f_GW0':>6} {'LORENE':>6} {'f_mrg':>6} "
           f"{'f2':>6} {'E_gw':>8} {'drift':>7} {'wall [h]':>8} {'h/ms':>6}")
     for r in rows:
-        print(f"{r['n_particles']:7d} {r['t_end_ms']:7.3f} {num(r['t_merger_ms'], '6.2f')} "
+        print(f"{r['n_particles']:7d} {r['points_per_level']:4d} {r['t_end_ms']:7.3f} {num(r['t_merger_ms'], '6.2f')} "
               f"{num(r['f_gw_initial_Hz'], '6.0f')} {r['f_gw_lorene_Hz']:6.0f} "
               f"{num(r['f_gw_merger_Hz'], '6.0f')} {num(r['f2_Hz'], '6.0f')} "
               f"{num(r['E_gw'], '8.1e')} {r['baryon_drift']:7.0e} {r['wall_s'] / 3600:8.2f} "

@@ -6,6 +6,7 @@ with one sentence (FileFormatError), never a traceback.
 
 import contextlib
 import datetime
+import functools
 import os
 import shlex
 import subprocess
@@ -50,12 +51,21 @@ def package_version():
         return "unknown"
 
 
+@functools.cache
 def git_commit():
-    here = Path(__file__).resolve().parent
+    """The commit of the code that runs, read once per process (a run's later files name the code
+    it started with, not a checkout made meanwhile), with '+dirty' when the package's sources
+    differ from it."""
+    here = Path(__file__).resolve().parents[2]
     try:
-        out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=False)
-        return out.stdout.strip() or "unknown"
+        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=5, check=False).stdout.strip()
+        if not head:
+            return "unknown"
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--",
+                                "stages", "sphincs_cli"], capture_output=True, text=True,
+                               timeout=5, check=False).stdout.strip()
+        return head + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
 
