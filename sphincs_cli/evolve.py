@@ -105,11 +105,15 @@ def _evolve_vacuum(scene, initial, out, restart, force, progress, report):
 
 def _run_to_end(run, ckpt, out, progress, position, star=False):
     """Run to the scene's end; a failure stops with exit 3 and the checkpoint's name."""
-    from stages.errors import SimulationError
+    from stages.errors import RunStopped, SimulationError
     from stages.physics.units import code_to_ms
 
     try:
         run.run()
+    except RunStopped as err:  # a signal: the step finished and was checkpointed
+        progress.done()
+        click.echo(f"sphincs-evolve: stopped by {err}", err=True)
+        sys.exit(128 + err.signum)
     except SimulationError as err:
         progress.done()
         click.echo(f"sphincs-evolve: stopped: {err}; the last good state is in {ckpt}", err=True)

@@ -12,3 +12,12 @@ class UserInputError(ValueError):
 class SimulationError(RuntimeError):
     """A run cannot go on (con2prim failure, a particle leaving the mesh, non-finite values);
     the message is one sentence and the last good state is checkpointed."""
+
+
+class RunStopped(SimulationError):
+    """SIGTERM or SIGINT during a run: the step in progress finished and was checkpointed
+    (the command line exits with 128 + signum, as a shell does for a signal)."""
+
+    def __init__(self, message, signum):
+        super().__init__(message)
+        self.signum = signum

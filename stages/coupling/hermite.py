@@ -115,9 +115,10 @@ def interpolate(data, origin, dx, mirrored, parity, pos, values, grads, level):
     data (L, nvar, nx, ny, nz), origin (L, 3), dx (L,), mirrored (3,) bool, parity (nvar, 3)
     int64, pos (N, 3). Fills values (N, nvar), grads (N, 3, nvar) with grads[a, i, v] =
     d_i field_v at particle a, and level (N,) = the level used, -1 (values and grads 0) where
-    no level's stencil holds the particle.
+    no level's stencil holds the particle. grads with no rows: values alone (half the work).
     """
     nlev, nvar = data.shape[0], data.shape[1]
+    with_grads = grads.shape[0] > 0
     shape = data.shape[2:]
     node = _NODE
     n = pos.shape[0]
@@ -149,8 +150,9 @@ def interpolate(data, origin, dx, mirrored, parity, pos, values, grads, level):
             if lev < 0:
                 for v in range(nvar):
                     values[a, v] = 0.0
-                    for d in range(3):
-                        grads[a, d, v] = 0.0
+                    if with_grads:
+                        for d in range(3):
+                            grads[a, d, v] = 0.0
                 continue
             inv_d = 1.0 / dx[lev]
             for d in range(3):
@@ -161,6 +163,24 @@ def interpolate(data, origin, dx, mirrored, parity, pos, values, grads, level):
             ix, iy, iz = i0[0], i0[1], i0[2]
             for v in range(nvar):
                 f = data[lev, v]
+                # mirror image: each flipped axis multiplies by the parity, and its own
+                # derivative changes sign once more
+                sgn = 1.0
+                for d in range(3):
+                    if flip[d]:
+                        sgn *= parity[v, d]
+                if not with_grads:
+                    val = 0.0
+                    for i in range(STENCIL):
+                        u = 0.0
+                        for j in range(STENCIL):
+                            t = 0.0
+                            for k in range(STENCIL):
+                                t += wts[2, k] * f[ix + i, iy + j, iz + k]
+                            u += wts[1, j] * t
+                        val += wts[0, i] * u
+                    values[a, v] = sgn * val
+                    continue
                 val = gx = gy = gz = 0.0
                 for i in range(STENCIL):
                     u = uy = uz = 0.0
@@ -177,24 +197,18 @@ def interpolate(data, origin, dx, mirrored, parity, pos, values, grads, level):
                     gx += dwts[0, i] * u
                     gy += wts[0, i] * uy
                     gz += wts[0, i] * uz
-                # mirror image: each flipped axis multiplies by the parity, and its own
-                # derivative changes sign once more
-                sgn = 1.0
-                for d in range(3):
-                    if flip[d]:
-                        sgn *= parity[v, d]
                 values[a, v] = sgn * val
                 grads[a, 0, v] = -sgn * gx if flip[0] else sgn * gx
                 grads[a, 1, v] = -sgn * gy if flip[1] else sgn * gy
                 grads[a, 2, v] = -sgn * gz if flip[2] else sgn * gz
 
 
-def interpolate_fields(data, layout, parity, pos):
+def interpolate_fields(data, layout, parity, pos, gradients=True):
     """Allocate the outputs and run `interpolate` on a mesh.MeshLayout's grid functions.
 
     data (levels, nvar, *layout.shape); parity (nvar, 3), e.g. mesh.tensor_parity(fields);
-    pos (N, 3). Returns values (N, nvar), grads (N, 3, nvar), level (N,) int64 (-1: outside
-    every level, values and grads 0).
+    pos (N, 3). Returns values (N, nvar), grads (N, 3, nvar) (None unless `gradients`), level
+    (N,) int64 (-1: outside every level, values and grads 0).
     """
     data = np.ascontiguousarray(data, dtype=np.float64)
     pos = as_positions(pos)
@@ -208,7 +222,7 @@ def interpolate_fields(data, layout, parity, pos):
     origin, dx, mirrored = layout.meta()
     n = pos.shape[0]
     values = np.empty((n, nvar))
-    grads = np.empty((n, 3, nvar))
+    grads = np.empty((n if gradients else 0, 3, nvar))
     level = np.empty(n, dtype=np.int64)
     interpolate(data, origin, dx, mirrored, parity, pos, values, grads, level)
-    return values, grads, level
+    return values, grads if gradients else None, level

@@ -24,7 +24,12 @@ from stages.errors import UserInputError
 from stages.evolve.binary_start import is_binary_file, orbit_row
 from stages.evolve.con2prim import prim_to_cons
 from stages.evolve.gr_system import GRHydro
-from stages.evolve.run_common import check_same_physics, next_multiple
+from stages.evolve.run_common import (
+    check_same_physics,
+    next_multiple,
+    stop_if_signalled,
+    stop_on_signal,
+)
 from stages.evolve.sr_system import HydroParams, SimulationError, SRHydro, State
 from stages.evolve.star_start import star_state
 from stages.initial_data.tov import TOVStar
@@ -322,26 +327,34 @@ class Run:
         next_ckpt = next_multiple(self.state.t, out["checkpoint_every"])
         t0 = time.perf_counter()
         eps = 1e-12 * max(1.0, t_end)
-        while self.state.t < t_end - eps:
-            good = self.state
+        with stop_on_signal() as caught:
             try:
-                self.step(min(t_end, next_snap, next_ckpt))
-            except SimulationError:
-                self.write_checkpoint(good)
-                raise
-            if self.ended:  # nothing left to evolve: the state as it stands is the last
-                self.write_snapshot()
-                self.write_checkpoint()
-                break
-            if self.progress:
-                self.progress(self.state.t, t_end, self.state.step, time.perf_counter() - t0)
-            if self.state.t >= next_snap - eps:
-                self.write_snapshot()
-                next_snap += out["snapshot_every"]
-            if self.state.t >= next_ckpt - eps or self.state.t >= t_end - eps:
-                self.write_checkpoint()
-                next_ckpt += out["checkpoint_every"]
-        self.wall += time.perf_counter() - t0
+                while self.state.t < t_end - eps:
+                    good = self.state
+                    try:
+                        self.step(min(t_end, next_snap, next_ckpt))
+                    except SimulationError:
+                        self.write_checkpoint(good)
+                        raise
+                    if self.ended:  # nothing left to evolve: the state as it stands is the last
+                        self.write_snapshot()
+                        self.write_checkpoint()
+                        break
+                    if self.progress:
+                        self.progress(self.state.t, t_end, self.state.step,
+                                      time.perf_counter() - t0)
+                    if self.state.t >= next_snap - eps:
+                        self.write_snapshot()
+                        next_snap += out["snapshot_every"]
+                    if self.state.t >= next_ckpt - eps or self.state.t >= t_end - eps:
+                        self.write_checkpoint()
+                        next_ckpt += out["checkpoint_every"]
+                        if caught and self.state.t < t_end - eps:  # the checkpoint holds the state
+                            stop_if_signalled(caught, lambda: None, self.state.t, self.out)
+                    elif caught:
+                        stop_if_signalled(caught, self.write_checkpoint, self.state.t, self.out)
+            finally:
+                self.wall += time.perf_counter() - t0
         return self.state
 
 

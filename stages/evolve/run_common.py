@@ -1,15 +1,50 @@
 """What every evolution loop shares: output schedules, the restart check, the psi4 and horizon
 records."""
 
+import contextlib
 import math
+import signal
+import threading
 
 import numpy as np
 import xarray as xr
 
-from stages.errors import UserInputError
+from stages.errors import RunStopped, UserInputError
 from stages.io.timeseries import has_group, read_timeseries
 from stages.spacetime import horizon as hz
 from stages.spacetime.psi4 import Extraction
+
+
+@contextlib.contextmanager
+def stop_on_signal():
+    """Within: SIGTERM and SIGINT are noted, not acted on, so that a run can finish its step and
+    checkpoint it (`stop_if_signalled`); a second signal interrupts at once. Yields the list of
+    signals caught. Outside the main thread (where handlers cannot be set) it does nothing."""
+    caught = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+
+    def note(signum, frame):
+        if caught:
+            raise KeyboardInterrupt
+        caught.append(signum)
+
+    old = {s: signal.signal(s, note) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield caught
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def stop_if_signalled(caught, checkpoint, t, path):
+    """After a whole step: if a signal came, write the checkpoint and raise RunStopped."""
+    if caught:
+        checkpoint()
+        name = signal.Signals(caught[0]).name
+        raise RunStopped(f"{name} at t = {t:.6g}; the step was finished and checkpointed in "
+                         f"{path}: continue with --restart", caught[0])
 
 
 def next_multiple(t, every):

@@ -27,6 +27,8 @@ from stages.evolve.run_common import (
     RowSchedule,
     check_same_physics,
     next_multiple,
+    stop_if_signalled,
+    stop_on_signal,
 )
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
@@ -212,24 +214,31 @@ class VacuumRun:
         next_ckpt = next_multiple(self.t, out["checkpoint_every"])
         t0 = time.perf_counter()
         eps = 1e-12 * max(1.0, t_end)
-        while self.t < t_end - eps:
+        with stop_on_signal() as caught:
             try:
-                self.step(min(t_end, next_snap, next_ckpt))
-            except SimulationError:
-                self.write_checkpoint()  # self.u is still the last good state
-                raise
-            if self.progress:
-                self.progress(self.t, t_end, self.step_count, time.perf_counter() - t0)
-            if self.t >= next_snap - eps:
-                self.write_snapshot()
-                next_snap += out["snapshot_every"]
-            if self.t >= next_ckpt - eps or self.t >= t_end - eps:
-                if self.t >= t_end - eps:  # the final state's row closes the series
+                while self.t < t_end - eps:
+                    try:
+                        self.step(min(t_end, next_snap, next_ckpt))
+                    except SimulationError:
+                        self.write_checkpoint()  # self.u is still the last good state
+                        raise
+                    if self.progress:
+                        self.progress(self.t, t_end, self.step_count, time.perf_counter() - t0)
+                    if self.t >= next_snap - eps:
+                        self.write_snapshot()
+                        next_snap += out["snapshot_every"]
+                    if self.t >= next_ckpt - eps or self.t >= t_end - eps:
+                        if self.t >= t_end - eps:  # the final state's row closes the series
+                            self.rows.append(self.diagnostics_row(0.0))
+                        self.write_checkpoint()
+                        next_ckpt += out["checkpoint_every"]
+                        if caught and self.t < t_end - eps:  # the checkpoint holds the state
+                            stop_if_signalled(caught, lambda: None, self.t, self.out)
+                    elif caught:
+                        stop_if_signalled(caught, self.write_checkpoint, self.t, self.out)
+                if self.step_count == 0 and not self.rows:  # t_end = 0: the initial data only
                     self.rows.append(self.diagnostics_row(0.0))
-                self.write_checkpoint()
-                next_ckpt += out["checkpoint_every"]
-        if self.step_count == 0 and not self.rows:  # t_end = 0: the initial data only
-            self.rows.append(self.diagnostics_row(0.0))
-            self.write_checkpoint()
-        self.wall += time.perf_counter() - t0
+                    self.write_checkpoint()
+            finally:
+                self.wall += time.perf_counter() - t0
         return self

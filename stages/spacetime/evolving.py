@@ -98,8 +98,9 @@ class EvolvingSpacetime:
         return self.adm
 
     def rate_at(self, x):
-        """(n, 10) time derivatives of the metric at the particles (update with k first)."""
-        return hermite.interpolate_fields(self.rate, self.layout, PARITY, x)[0]
+        """(n, 10) time derivatives of the metric at the particles (update with k first);
+        values only: the particles need no gradient of the rate."""
+        return hermite.interpolate_fields(self.rate, self.layout, PARITY, x, gradients=False)[0]
 
     def at_particles(self, x):
         """(g (n,10), dg (n,3,10), dtg (n,10) or None, level (n,)); level -1: off the mesh."""

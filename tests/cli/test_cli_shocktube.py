@@ -89,3 +89,27 @@ def test_bad_evolve_input(tube, tmp_path):
         assert r.exit_code == 2, (args, r.output)
         assert match in r.stderr and len(r.stderr.strip().splitlines()) == 1, (args, r.stderr)
         assert not out.exists(), args
+
+
+def test_sigterm_stops_with_a_checkpoint_and_exit_143(tube, tmp_path, monkeypatch):
+    import os
+    import signal
+
+    from sphincs_cli.common import Progress
+
+    calls = []
+
+    def kill_at_third(self, f, text=""):
+        calls.append(f)
+        if len(calls) == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(Progress, "fraction", kill_at_third)
+    out = tmp_path / "run"
+    r = invoke(evolve, [SCENE, "--initial", str(tube), "--out", str(out), "hydro.neighbours=60",
+                        "scene.t_end=0.05"])
+    assert r.exit_code == 143, r.output
+    assert "stopped by SIGTERM at t = " in r.stderr and "--restart" in r.stderr
+    assert "Traceback" not in r.output
+    with h5py.File(out / "checkpoint.h5") as h5:
+        assert h5.attrs["step"] == 3

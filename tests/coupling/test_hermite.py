@@ -323,6 +323,22 @@ def test_matches_216_coefficient_twin():
             assert np.abs(grads[n, :, v] - tg).max() * h < 1e-12
 
 
+def test_values_alone_are_those_of_the_full_pass_mirrors_and_off_mesh_included():
+    """gradients=False (the metric's rate at the particles) does half the work and returns the
+    same values, with the mirror parities and 0 off the mesh."""
+    rng = np.random.default_rng(8)
+    parity = tensor_parity(FIELDS)
+    layout = MeshLayout(levels=2, points=16, outer=4.0, symmetry="bitant")
+    data = rng.normal(size=(2, len(FIELDS), *layout.shape))
+    pos = rng.uniform(-3.9, 3.9, size=(300, 3))
+    pos[:3] = [[0.1, 0.2, 9.0], [0.3, -0.2, -0.4], [-1.0, 2.0, -3.0]]  # off, below the plane
+    vals, grads, level = interpolate_fields(data, layout, parity, pos)
+    alone, none, level_alone = interpolate_fields(data, layout, parity, pos, gradients=False)
+    assert none is None and np.array_equal(level, level_alone) and level[0] == -1
+    assert np.all(alone[0] == 0.0)
+    assert np.abs(alone - vals).max() <= 1e-14 * np.abs(vals).max()
+
+
 def test_rejects_bad_shapes():
     layout = MeshLayout(levels=2, points=16, outer=4.0)
     with pytest.raises(ValueError, match="data must have shape"):

@@ -75,6 +75,36 @@ def test_restart_is_bitwise_identical(mm1_run, tmp_path):
     np.testing.assert_array_equal(a["density"], b["density"])
 
 
+def test_a_signal_finishes_the_step_checkpoints_it_and_the_restart_is_exact(mm1_run, tmp_path):
+    """SIGTERM mid-run (a piece of a long run killed): the step in progress finishes, its state
+    is checkpointed, RunStopped says how to go on, and --restart ends where the run without
+    the signal does, bit for bit."""
+    import os
+    import signal
+
+    from stages.errors import RunStopped
+
+    r_full, tmp = mm1_run
+    r = Run.from_initial(scene("scene.t_end=0.2", "output.snapshot_every=0.1"),
+                         tmp / "tube.h5", tmp_path / "cut")
+
+    def progress(t, t_end, step, wall):
+        if step == 5:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    r.progress = progress
+    with pytest.raises(RunStopped, match="SIGTERM at t = .*continue with --restart") as err:
+        r.run()
+    assert err.value.signum == signal.SIGTERM and r.state.step == 5
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is taken back
+    resumed = Run.from_checkpoint(scene("scene.t_end=0.2", "output.snapshot_every=0.1"),
+                                  tmp_path / "cut" / "checkpoint.h5", tmp_path / "cut")
+    assert resumed.state.step == 5
+    resumed.run()
+    for key in ("x", "S", "e", "K"):
+        np.testing.assert_array_equal(getattr(resumed.state, key), getattr(r_full.state, key))
+
+
 STRESS = {
     "mm2_pressure_ratio_1e5": ((1.0, 1000.0, 0.0), (1.0, 0.01, 0.0)),
     "colliding_flows": ((1.0, 1.0, 0.9), (1.0, 1.0, -0.9)),
