@@ -20,7 +20,8 @@ From a run directory of a binary (binary.h5: LORENE's M_ADM, J, Omega):
     inspiral (from T_JUNK to T_POST/2 before the peak): their offset and largest departure;
   * baryon_drift: (live + swallowed) / initial - 1 over the run, which is 0 to round-off;
   * the ADM mass (conformal flux) and J_z of the outermost output.adm_radii sphere at the
-    first and last row, and their change, against E_gw and J_gw.
+    first and last row, and their change, against E_gw and J_gw;
+  * the constraint norms H_L2 and M_L2: first, median, largest (constraint_summary).
 A record too short for the fixed-frequency integration (two periods of its cut-off, about
 5.6 ms for the default binary) gets null GW figures and a gw_note that says so, so that the
 pieces of a long run can be analysed as they come.
@@ -141,6 +142,7 @@ def merger_report(run_dir, source="psi4", extrapolate=None, radius=None, omega0=
               "M_adm_initial": binary["M_adm"], "J_adm_initial": binary["J_adm"],
               "bh": None, "M_disk": None, "baryon_drift": _baryon_drift(ds)}
     report |= _adm_change(ds)
+    report["constraints"] = constraint_summary(ds)
     report["quadrupole_phase"] = None
     if gw is not None and source == "psi4" and all(k in ds for k in QUADRUPOLE):
         quad = gw_analysis(run, source="quadrupole", mass=binary["M_adm"])
@@ -184,6 +186,26 @@ def _adm_change(ds):
     return {"adm_radius": float(r), "M_adm_surface": [float(m[0]), float(m[-1])],
             "J_adm_surface": [float(j[0]), float(j[-1])],
             "M_adm_change": float(m[-1] - m[0]), "J_adm_change": float(j[-1] - j[0])}
+
+
+def constraint_summary(ds):
+    """The Hamiltonian and momentum constraint norms of the run's rows (H_L2, M_L2 over the
+    finest level holding each point): first, median and largest, and the time of the largest;
+    None where the run recorded no constraints. Between resolutions the medians give the
+    convergence (scripts/merger_summary.py)."""
+    if "H_L2" not in ds:
+        return None
+    t = ds["time"].values
+    out = {}
+    for name in ("H_L2", "M_L2"):
+        v = ds[name].values
+        ok = np.isfinite(v)
+        if not np.any(ok):
+            continue
+        i = int(np.argmax(np.where(ok, v, -np.inf)))
+        out[name] = {"initial": float(v[ok][0]), "median": float(np.median(v[ok])),
+                     "max": float(v[i]), "t_max_ms": units.code_to_ms(float(t[i]))}
+    return out or None
 
 
 def phase_difference(h, q, t_start, t_end):

@@ -63,6 +63,7 @@ def make_merger_run(path, span=T_END + R_STAR):
              "zz": 0 * t}
     write_timeseries(path / "diagnostics.nc",
                      [{"time": tk, "step": i, "baryon_number": 3.25,
+                       "H_L2": 1e-6 * (1.0 + (tk > TM)), "M_L2": 2e-7,
                        **{f"quadrupole_Iddot_{c}": float(iddot[c][i]) for c in iddot}}
                       for i, tk in enumerate(t)], {"scene": "bns-merger"})
     modes = modes_list(2)
@@ -122,6 +123,11 @@ def test_merger_figures_of_a_synthetic_record(merger_run, tmp_path):
     # measured 0.097: psi4's strain rings at its start as above, the quadrupole's does not
     assert qp["max_departure_rad"] < 0.15 and rep["checks"]["psi4_vs_quadrupole_phase"]["pass"]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    c = rep["constraints"]  # H_L2 doubles after TM: the median is the later value
+    assert c["H_L2"]["initial"] == 1e-6 and c["H_L2"]["max"] == 2e-6
+    assert c["H_L2"]["median"] == (2e-6 if T_END + R_STAR - TM > TM else 1e-6)
+    assert c["H_L2"]["t_max_ms"] == pytest.approx(8.0, abs=0.01)
+    assert c["M_L2"]["median"] == 2e-7
 
 
 def test_radiated_angular_momentum_is_energy_over_omega_for_a_circular_mode():
