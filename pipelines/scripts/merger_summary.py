@@ -8,6 +8,7 @@ Writes RESULT (results/bns-merger.json) and prints a table.
     python scripts/merger_summary.py RESULT PARTICLES:POINTS:MERGER_JSON:WALL...
 """
 
+import itertools
 import json
 import math
 import sys
@@ -27,7 +28,7 @@ def compare(rows):
     and the difference of the merger times."""
     out = []
     by_points = sorted(rows, key=lambda r: r["points_per_level"])
-    for coarse, fine in zip(by_points, by_points[1:]):
+    for coarse, fine in itertools.pairwise(by_points):
         ratio = fine["points_per_level"] / coarse["points_per_level"]
         item = {"coarse": f"{coarse['n_particles']}:{coarse['points_per_level']}",
                 "fine": f"{fine['n_particles']}:{fine['points_per_level']}", "dx_ratio": ratio}
