@@ -55,6 +55,7 @@ from stages.evolve.vacuum_driver import bssn_params
 from stages.initial_data import bns
 from stages.io.grid_file import read_grid, write_grid
 from stages.io.scene import dump_scene
+from stages.particles.tree import in_spatial_order
 from stages.physics.eos import eos_from_attrs
 from stages.spacetime import bssn_diagnostics as bd
 from stages.spacetime import bssn_vars as bv
@@ -143,6 +144,9 @@ class CoupledRun(Run):
         data, gattrs = binary_start.binary_metric(layout, attrs, path,
                                                   eos_from_attrs(eos_attrs))
         record = binary_start.binary_record(eos_attrs, attrs, gattrs, arrays)
+        arrays = in_spatial_order(arrays)  # after the record, which checks the file's order
+        x = np.ascontiguousarray(arrays["position"], dtype=np.float64)
+        v, nu = arrays["velocity"], arrays["baryon_number"]
         params = bssn_params(scene)
         u = bns.bssn_levels(layout, data, params.fd_order)
         BSSNEvolution(layout, params).finish_substep(u)

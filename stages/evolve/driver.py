@@ -41,6 +41,7 @@ from stages.io.star_file import read_star, write_star
 from stages.io.timeseries import read_timeseries, write_timeseries
 from stages.particles.indicators import quality_indicators, surface_flags
 from stages.particles.periodic import wrap
+from stages.particles.tree import in_spatial_order
 from stages.physics.eos import eos_from_attrs, make_eos
 from stages.physics.kernels import w_array
 from stages.physics.quadrupole import (
@@ -145,7 +146,8 @@ class Run:
             raise UserInputError(f"{int(np.count_nonzero(level < 0))} particles of {path} lie "
                                  f"outside the mesh (the farthest at r = {far:.4g}); enlarge "
                                  f"grid.outer_boundary (now {layout.outer:.4g})")
-        run.state = star_state(scene, star, record["particles"], run.system, run.params)
+        particles = in_spatial_order(record["particles"])
+        run.state = star_state(scene, star, particles, run.system, run.params)
         return run
 
     @classmethod

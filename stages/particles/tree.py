@@ -40,6 +40,15 @@ def as_positions(pos):
     return pos
 
 
+def in_spatial_order(arrays):
+    """The per-particle arrays of a dict, all permuted into the k-d tree's order, so that
+    particles near in space lie near in memory: the mesh interpolation's, the SPH loops' and
+    the LRE gathers' reads then hit the cache (a star from the APM comes in no such order;
+    its consecutive particles lie about nine spacings apart)."""
+    perm = build_tree(arrays["position"]).perm
+    return {k: a[perm] for k, a in arrays.items()}
+
+
 def build_tree(pos, leaf_size=16):
     """Build the k-d tree of positions `pos` (N, 3) with at most `leaf_size` particles per leaf.
 

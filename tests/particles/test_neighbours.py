@@ -407,3 +407,19 @@ def test_bad_inputs_are_clear_errors():
         neighbour_lists(pos + 1.0, h, tree=build_tree(pos))
     with pytest.raises(ValueError, match="positions must have shape"):
         smoothing_lengths(pos[:, :2], 10)
+
+
+def test_spatial_order_permutes_every_array_alike_and_brings_neighbours_together():
+    from stages.particles.tree import in_spatial_order
+
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-1.0, 1.0, size=(4000, 3))
+    arrays = {"position": x, "id": np.arange(4000), "h": np.linalg.norm(x, axis=1)}
+    out = in_spatial_order(arrays)
+    assert sorted(out["id"]) == list(range(4000))  # a permutation, nothing lost
+    np.testing.assert_array_equal(out["position"], x[out["id"]])
+    np.testing.assert_array_equal(out["h"], arrays["h"][out["id"]])
+    # consecutive particles: a random order puts them ~1 box apart, the tree's order about a
+    # spacing (0.125 here) apart
+    step = np.median(np.linalg.norm(np.diff(out["position"], axis=0), axis=1))
+    assert step < 0.25 < np.median(np.linalg.norm(np.diff(x, axis=0), axis=1))
