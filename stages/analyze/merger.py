@@ -3,7 +3,8 @@ horizons and ejecta analyses.
 
 From a run directory of a binary (binary.h5: LORENE's M_ADM, J, Omega):
   * the (2,2) strain at null infinity (gw_report.gw_analysis, psi4 by default, cut off at
-    OMEGA0_FRACTION of LORENE's 2 Omega) and from it
+    OMEGA0_FRACTION of LORENE's 2 Omega), its error estimates relative to the peak
+    (strain_error: extrapolation, cut-off), and from it
     the merger time t_merger (the peak of |h22|, in retarded time), the GW frequency
     f = -d(phase)/dt / 2 pi early in the inspiral (the slope of the phase fitted over
     INSPIRAL_WINDOW after the junk radiation of the first T_JUNK) and at the peak;
@@ -133,6 +134,7 @@ def merger_report(run_dir, source="psi4", extrapolate=None, radius=None, omega0=
                     "J_gw": radiated_angular_momentum(gw.strain, gw.news)}
     report = {"run": str(run), "run_commit": ds.attrs.get("git_commit", "unknown"),
               "source": source, "extrapolation": gw.report["extrapolation"] if gw else None,
+              "strain_error": _strain_error(gw),
               "gw_note": None if gw else (
                   f"the {source} record spans {units.code_to_ms(span):.3g} ms, shorter than "
                   f"the {units.code_to_ms(need):.3g} ms that two periods of the cut-off "
@@ -164,6 +166,16 @@ def merger_report(run_dir, source="psi4", extrapolate=None, radius=None, omega0=
 
 GW_KEYS = ("t_merger", "t_merger_ms", "f_gw_initial_Hz", "f_gw_merger_Hz", "f2_Hz", "h22_peak",
            "E_gw", "J_gw")
+
+
+def _strain_error(gw):
+    """The (2,2) strain's error estimates relative to its peak (gw_report.mode_summary): the
+    extrapolation's (the largest difference from one order lower) and the cut-off's (omega0
+    moved by +-30 %); None without a strain or for the quadrupole formula."""
+    if gw is None:
+        return None
+    row = next(r for r in gw.report["modes"] if (r["l"], r["m"]) == (2, 2))
+    return {"extrapolation": row["extrapolation_error"], "omega0": row["omega0_error"]}
 
 
 def _strain_span(run, source):

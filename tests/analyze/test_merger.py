@@ -123,6 +123,9 @@ def test_merger_figures_of_a_synthetic_record(merger_run, tmp_path):
     # measured 0.097: psi4's strain rings at its start as above, the quadrupole's does not
     assert qp["max_departure_rad"] < 0.15 and rep["checks"]["psi4_vs_quadrupole_phase"]["pass"]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # one radius, no extrapolation: no extrapolation error; the cut-off's is a small fraction
+    assert rep["strain_error"]["extrapolation"] is None
+    assert 0.0 < rep["strain_error"]["omega0"] < 0.1
     c = rep["constraints"]  # H_L2 doubles after TM: the median is the later value
     assert c["H_L2"]["initial"] == 1e-6 and c["H_L2"]["max"] == 2e-6
     assert c["H_L2"]["median"] == (2e-6 if T_END + R_STAR - TM > TM else 1e-6)
