@@ -9,11 +9,9 @@ object on stdout.
 import argparse
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numba
@@ -45,43 +43,22 @@ def level_64(fd_order):
 
 
 def passes(lay, system, u):
-    """Seconds of each RHS pass on the level (one slab sweep)."""
+    """Seconds of each RHS pass on the level: the fused kernel run through its first 1, 2, 3
+    and 4 passes, differences of the medians (pass 1b's is the cost of adding it to 1a, and
+    so on), and the dissipation."""
     p, ws = system.params, system.workspace
     u0 = np.ascontiguousarray(u[0])
     out = np.zeros_like(u0)
     inv_dx = np.full(3, 1.0 / lay.dx(0))
-    src = ws.no_sources
-    res = {"first_derivatives": 0.0, "second_derivatives": 0.0, "geometry": 0.0,
-           "evolution": 0.0}
 
-    def call(name, i0, ns):
-        if name == "first_derivatives":
-            bssn_rhs._first_derivatives(u0, i0, ns, ws.lo, ws.hi, inv_dx, p.fd_order, ws.d1,
-                                        ws.adv)
-        elif name == "second_derivatives":
-            bssn_rhs._second_derivatives(u0, i0, ns, ws.lo, ws.hi, inv_dx, p.fd_order, ws.d2)
-        elif name == "geometry":
-            bssn_rhs._geometry(u0, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.geo)
-        else:
-            bssn_rhs._evolution(u0, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.adv, ws.geo, src,
-                                False, p.harmonic_f, p.harmonic_n, p.shift_gamma_coeff, p.eta,
-                                p.advect_lapse, p.advect_shift, out)
+    def upto(k):
+        return _median(lambda: bssn_rhs._rhs_lines(
+            u0, ws.lo, ws.hi, inv_dx, p.fd_order, ws.no_sources, False, p.harmonic_f,
+            p.harmonic_n, p.shift_gamma_coeff, p.eta, p.advect_lapse, p.advect_shift, out, k))
 
-    def sweep():
-        for i0, ns in ws.slabs():
-            for name in res:
-                t0 = time.perf_counter()
-                call(name, i0, ns)
-                res[name] += time.perf_counter() - t0
-
-    sweep()
-    samples = []
-    for _ in range(5):
-        for k in res:
-            res[k] = 0.0
-        sweep()
-        samples.append(dict(res))
-    out_t = {k: statistics.median(s[k] for s in samples) for k in res}
+    cumulative = [0.0] + [upto(k) for k in (1, 2, 3, 4)]
+    names = ("first_derivatives", "second_derivatives", "geometry", "evolution")
+    out_t = {name: cumulative[k + 1] - cumulative[k] for k, name in enumerate(names)}
     out_t["dissipation"] = _median(lambda: fd.add_dissipation(u0, out, p.eps_ko, inv_dx,
                                                               p.fd_order, ws.lo, ws.hi))
     return out_t
@@ -100,8 +77,7 @@ def measure_threads(fd_order, threads):
         rows[str(t)] = {"ns_per_point_rhs": 1e9 * rhs / n, "ns_per_point_rk4": 1e9 * step / n,
                         "ns_per_point_pass": {k: 1e9 * v / n for k, v in split.items()}}
     numba.set_num_threads(max(threads))
-    arrays = [u, *system._scratch] + [getattr(system.workspace, a)
-                                      for a in ("d1", "d2", "adv", "geo")]
+    arrays = [u, *system._scratch]
     bytes_per_point = sum(a.nbytes for a in arrays) / (u.shape[0] * np.prod(u.shape[2:]))
     return rows, bytes_per_point
 

@@ -41,24 +41,25 @@ Constraints (diagnostics, on interior points):
   M_i = gt^jk (Dt_k At_ij - 3 At_ij d_k W / W) - (2/3) d_i K - 8 pi S_i
   G^i = Gt^i - Gd^i
 
-Machinery (DESIGN.md, NRPy/Kranc habit): the RHS is five numba passes, each a prange loop over
-interior points that writes only its own points, through a workspace that holds one slab of
-x-planes at a time (so scratch stays bounded on big levels):
-  pass 1a _first_derivatives: first derivatives and the upwinded advection terms
-         beta^k d_k u of every variable;
-  pass 1b _second_derivatives: second derivatives of W, gt_ij, alpha, beta^i;
-  pass 2 _geometry: gt^ij, Gt^k_ij, Gd^i, W^2 R_ij;
-  pass 3 _evolution: the right-hand sides;
-  pass 4 fd.add_dissipation: Kreiss-Oliger, eps_ko sum_a Q_a u added to every variable;
-         with `ko_lapse` the strength rises where the lapse is small (`lapse_dissipation`).
+Machinery (DESIGN.md, NRPy/Kranc habit): the RHS is one numba kernel, a prange loop over
+x-y lines of interior points, each line taken through four passes whose scratch (about 50 kB a
+line) stays in the core's cache from one pass to the next:
+  pass 1a _first_line: first derivatives and the upwinded advection terms beta^k d_k u of
+         every variable;
+  pass 1b _second_line: second derivatives of W, gt_ij, alpha, beta^i;
+  pass 2 _geometry_line: gt^ij, Gt^k_ij, Gd^i, W^2 R_ij;
+  pass 3 _evolution_line: the right-hand sides;
+then fd.add_dissipation: Kreiss-Oliger, eps_ko sum_a Q_a u added to every variable; with
+`ko_lapse` the strength rises where the lapse is small (`lapse_dissipation`). (Until
+2026-12-22 each pass swept a slab of x-planes before the next began, its scratch up to 64 MB:
+the fused loop was 1.22x faster on one thread, measured side by side.) The constraints take
+passes 1a-2 the same way.
 The stencil passes call the fd helpers with the axes spelt out as constants: the offsets then
 fold and the innermost loop vectorises (a loop over the axis made them about 10x slower).
 numba's cache of these kernels is keyed on this file, not on fd.py, whose helpers they inline:
 a change there needs this file touched (or the cache cleared) to take effect.
 Ghost points of `out` are never written: filling them is the caller's job (boundaries,
 prolongation). The puncture must not sit on a point (W > 0): cell-centred meshes ensure that.
-A Workspace made once per level shape and passed to every call keeps allocations out of the
-time loop.
 """
 
 import math
@@ -92,21 +93,6 @@ FOUR_PI = 4.0 * math.pi
 FAST = {"contract", "reassoc", "arcp", "nsz"}
 
 
-@numba.njit(cache=True, parallel=True, fastmath=FAST)
-def _first_derivatives(u, i0, ns, lo, hi, inv_dx, order, d1s, adv):
-    """Pass 1a on the slab of x-planes i0 .. i0 + ns - 1: d1s[.., 3 v + a, k] = d_a u_v and
-    adv[.., v, k] = beta^k d_k u_v (upwinded)."""
-    nyi = hi[1] - lo[1]
-    nzi = hi[2] - lo[2]
-    for line in prange(ns * nyi):
-        ii = line // nyi
-        jj = line - ii * nyi
-        if order == 4:  # the order a constant inside the line: the stencil offsets fold
-            _first_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 4, d1s[ii, jj], adv[ii, jj])
-        else:
-            _first_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 6, d1s[ii, jj], adv[ii, jj])
-
-
 @numba.njit(cache=True, inline="always", fastmath=FAST)
 def _first_line(u, i, j, nzi, inv_dx, order, d1, adv):
     # One variable at a time along the line, so the stencils stream through a few lines of
@@ -134,21 +120,6 @@ def _first_line(u, i, j, nzi, inv_dx, order, d1, adv):
                           + (b2 * (f2 + r2) + abs(b2) * (f2 - r2)) * inv_dx[2]) * 0.5
 
 
-@numba.njit(cache=True, parallel=True)  # exact cancellation on constants: no reassociation
-def _second_derivatives(u, i0, ns, lo, hi, inv_dx, order, d2s):
-    """Pass 1b on the slab: d2s[.., 6 q + p, k] = d_a d_b u_SECOND[q] for the pair
-    p = SYM[a, b] (axes spelt out as constants, as in pass 1a)."""
-    nyi = hi[1] - lo[1]
-    nzi = hi[2] - lo[2]
-    for line in prange(ns * nyi):
-        ii = line // nyi
-        jj = line - ii * nyi
-        if order == 4:
-            _second_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 4, d2s[ii, jj])
-        else:
-            _second_line(u, i0 + ii, lo[1] + jj, nzi, inv_dx, 6, d2s[ii, jj])
-
-
 @numba.njit(cache=True, inline="always")
 def _second_line(u, i, j, nzi, inv_dx, order, d2):
     xx, xy, xz = inv_dx[0] * inv_dx[0], inv_dx[0] * inv_dx[1], inv_dx[0] * inv_dx[2]
@@ -163,18 +134,6 @@ def _second_line(u, i, j, nzi, inv_dx, order, d2):
             d2[6 * q + 3, kk] = fd.d2(u, v, i, j, k, 1, 1, order) * yy
             d2[6 * q + 4, kk] = fd.d2(u, v, i, j, k, 1, 2, order) * yz
             d2[6 * q + 5, kk] = fd.d2(u, v, i, j, k, 2, 2, order) * zz
-
-
-@numba.njit(cache=True, parallel=True, fastmath=FAST)
-def _geometry(u, i0, ns, lo, hi, d1s, d2s, geo):
-    """Pass 2: gt^ij, Gt^k_ij = gt^kl Gt_lij, Gd^i = gt^jk Gt^i_jk and W^2 R_ij (module doc)."""
-    nyi = hi[1] - lo[1]
-    nzi = hi[2] - lo[2]
-    for line in prange(ns * nyi):
-        ii = line // nyi
-        jj = line - ii * nyi
-        _geometry_line(u, i0 + ii, lo[1] + jj, nzi, d1s[ii, jj], d2s[ii, jj], geo[ii, jj],
-                       np.empty((_NGEO_TMP, nzi)))
 
 
 # line scratch of pass 2: Gt_a(bc) (18 rows, 6 a + pair), Dt_a Dt_b W (6), the two W scalars
@@ -273,20 +232,6 @@ def _geometry_line(u, i, j, n, d1, d2, g, t):
             gt_ab = u[gab, i, j, k]
             g[row, kk] = (w * w * t[acc, kk] + w * (t[_T_DDW + p, kk] + gt_ab * t[_T_LAPW, kk])
                           - 2.0 * gt_ab * t[_T_DW2, kk])
-
-
-@numba.njit(cache=True, parallel=True, fastmath=FAST)
-def _evolution(u, i0, ns, lo, hi, d1s, d2s, adv, geo, src, matter, hf, hn, shift_c, eta,
-               advect_lapse, advect_shift, out):
-    """Pass 3: the right-hand sides of every variable on the slab (module doc)."""
-    nyi = hi[1] - lo[1]
-    nzi = hi[2] - lo[2]
-    for line in prange(ns * nyi):
-        ii = line // nyi
-        jj = line - ii * nyi
-        _evolution_line(u, i0 + ii, lo[1] + jj, nzi, d1s[ii, jj], d2s[ii, jj], adv[ii, jj],
-                        geo[ii, jj], src, matter, hf, hn, shift_c, eta, advect_lapse,
-                        advect_shift, out, np.empty((_NEVO_TMP, nzi)))
 
 
 # line scratch of pass 3: At^i_j (9, 3 i + j), At^ij (6), W^2 D_i D_j alpha (6), X_ij (6), and
@@ -414,85 +359,137 @@ def _evolution_line(u, i, j, n, d1, d2, ad, g, src, matter, hf, hn, shift_c, eta
                                       + (ad[BETA + a, kk] if advect_shift else 0.0))
 
 
-@numba.njit(cache=True, parallel=True, fastmath=FAST)
-def _constraints(u, i0, ns, lo, hi, d1s, geo, src, matter, out):
-    """H, M_i and G^i on the slab (module doc)."""
+@numba.njit(cache=True, fastmath=FAST)
+def _constraints_line(u, i, j, nzi, d1, g, src, matter, out, gtu, at, chr_):
+    """H, M_i and G^i on one line (module doc); gtu, at (3, 3) and chr_ (3, 3, 3) scratch."""
+    for kk in range(nzi):
+        k = GHOST + kk
+        w = u[W, i, j, k]
+        trk = u[K, i, j, k]
+        for a in range(3):
+            for b in range(3):
+                p = SYM[a, b]
+                at[a, b] = u[AT + p, i, j, k]
+                gtu[a, b] = g[G_GTU + p, kk]
+                for c in range(3):
+                    chr_[c, a, b] = g[G_CHR + 6 * c + p, kk]
+        ric = 0.0
+        atat = 0.0
+        for a in range(3):
+            for b in range(3):
+                ric += gtu[a, b] * g[G_RIC + SYM[a, b], kk]
+                for c in range(3):
+                    for m in range(3):
+                        atat += gtu[a, c] * gtu[b, m] * at[a, b] * at[c, m]
+        h = ric + 2.0 / 3.0 * trk * trk - atat
+        if matter:
+            h -= 4.0 * FOUR_PI * src[RHO, i, j, k]
+        out[0, i, j, k] = h
+        inv_w = 1.0 / w
+        for a in range(3):
+            m_i = -2.0 / 3.0 * d1[3 * K + a, kk]
+            if matter:
+                m_i -= 2.0 * FOUR_PI * src[S_VEC + a, i, j, k]
+            for b in range(3):
+                for c in range(3):
+                    # Dt_c At_ab = d_c At_ab - Gt^l_ca At_lb - Gt^l_cb At_al
+                    dat = d1[3 * (AT + SYM[a, b]) + c, kk]
+                    for m in range(3):
+                        dat -= chr_[m, c, a] * at[m, b] + chr_[m, c, b] * at[a, m]
+                    m_i += gtu[b, c] * (dat - 3.0 * at[a, b] * d1[3 * W + c, kk] * inv_w)
+            out[1 + a, i, j, k] = m_i
+            out[4 + a, i, j, k] = u[GAM + a, i, j, k] - g[G_GD + a, kk]
+
+
+_LINES = 8  # lines per parallel task of the fused kernels (their scratch made once per task)
+
+
+# The fused kernels themselves take no fast-math flags: pass 1b must not reassociate (a
+# constant field's second differences cancel exactly), and the function-level flags of a
+# fast-math kernel would reach its code once LLVM inlines it. The other passes are compiled
+# with FAST as functions of their own, whose instructions keep their flags when inlined.
+@numba.njit(cache=True, fastmath=FAST)
+def _first_line_4(u, i, j, nzi, inv_dx, d1, adv):
+    _first_line(u, i, j, nzi, inv_dx, 4, d1, adv)
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _first_line_6(u, i, j, nzi, inv_dx, d1, adv):
+    _first_line(u, i, j, nzi, inv_dx, 6, d1, adv)
+
+
+@numba.njit(cache=True, inline="always")
+def _line_passes(u, i, j, nzi, inv_dx, order, upto, d1, adv, d2, geo, tg):
+    """Passes 1a, 1b and 2 of one line, the first `upto` of them (the bench's breakdown)."""
+    if order == 4:  # a literal order in each call: the stencil offsets fold
+        _first_line_4(u, i, j, nzi, inv_dx, d1, adv)
+        if upto > 1:
+            _second_line(u, i, j, nzi, inv_dx, 4, d2)
+    else:
+        _first_line_6(u, i, j, nzi, inv_dx, d1, adv)
+        if upto > 1:
+            _second_line(u, i, j, nzi, inv_dx, 6, d2)
+    if upto > 2:
+        _geometry_line(u, i, j, nzi, d1, d2, geo, tg)
+
+
+@numba.njit(cache=True, parallel=True)
+def _rhs_lines(u, lo, hi, inv_dx, order, src, matter, hf, hn, shift_c, eta, advect_lapse,
+               advect_shift, out, upto):
+    """The right-hand side, passes 1a, 1b, 2 and 3 (the first `upto`, 4 for all) line by line:
+    a line's derivatives, geometry and scratch (about 50 kB) stay in the core's cache from one
+    pass to the next."""
     nyi = hi[1] - lo[1]
     nzi = hi[2] - lo[2]
-    for line in prange(ns * nyi):
-        ii = line // nyi
-        jj = line - ii * nyi
-        i = i0 + ii
-        j = lo[1] + jj
-        gtu = np.empty((3, 3))
-        at = np.empty((3, 3))
-        chr_ = np.empty((3, 3, 3))
-        d1, g = d1s[ii, jj], geo[ii, jj]  # (component, k) rows of the line
-        for kk in range(nzi):
-            k = GHOST + kk
-            w = u[W, i, j, k]
-            trk = u[K, i, j, k]
-            for a in range(3):
-                for b in range(3):
-                    p = SYM[a, b]
-                    at[a, b] = u[AT + p, i, j, k]
-                    gtu[a, b] = g[G_GTU + p, kk]
-                    for c in range(3):
-                        chr_[c, a, b] = g[G_CHR + 6 * c + p, kk]
-            ric = 0.0
-            atat = 0.0
-            for a in range(3):
-                for b in range(3):
-                    ric += gtu[a, b] * g[G_RIC + SYM[a, b], kk]
-                    for c in range(3):
-                        for m in range(3):
-                            atat += gtu[a, c] * gtu[b, m] * at[a, b] * at[c, m]
-            h = ric + 2.0 / 3.0 * trk * trk - atat
-            if matter:
-                h -= 4.0 * FOUR_PI * src[RHO, i, j, k]
-            out[0, i, j, k] = h
-            inv_w = 1.0 / w
-            for a in range(3):
-                m_i = -2.0 / 3.0 * d1[3 * K + a, kk]
-                if matter:
-                    m_i -= 2.0 * FOUR_PI * src[S_VEC + a, i, j, k]
-                for b in range(3):
-                    for c in range(3):
-                        # Dt_c At_ab = d_c At_ab - Gt^l_ca At_lb - Gt^l_cb At_al
-                        dat = d1[3 * (AT + SYM[a, b]) + c, kk]
-                        for m in range(3):
-                            dat -= chr_[m, c, a] * at[m, b] + chr_[m, c, b] * at[a, m]
-                        m_i += gtu[b, c] * (dat - 3.0 * at[a, b] * d1[3 * W + c, kk] * inv_w)
-                out[1 + a, i, j, k] = m_i
-                out[4 + a, i, j, k] = u[GAM + a, i, j, k] - g[G_GD + a, kk]
+    nlines = (hi[0] - lo[0]) * nyi
+    for task in prange((nlines + _LINES - 1) // _LINES):
+        d1 = np.empty((3 * NVAR, nzi))
+        adv = np.empty((NVAR, nzi))
+        d2 = np.empty((6 * NSECOND, nzi))
+        geo = np.empty((NGEO, nzi))
+        tg = np.empty((_NGEO_TMP, nzi))
+        te = np.empty((_NEVO_TMP, nzi))
+        for line in range(task * _LINES, min(nlines, (task + 1) * _LINES)):
+            i = lo[0] + line // nyi
+            j = lo[1] + line - (line // nyi) * nyi
+            _line_passes(u, i, j, nzi, inv_dx, order, upto, d1, adv, d2, geo, tg)
+            if upto > 3:
+                _evolution_line(u, i, j, nzi, d1, d2, adv, geo, src, matter, hf, hn, shift_c,
+                                eta, advect_lapse, advect_shift, out, te)
+
+
+@numba.njit(cache=True, parallel=True)
+def _constraint_lines(u, lo, hi, inv_dx, order, src, matter, out):
+    """H, M_i and G^i line by line (passes 1a, 1b, 2, then the constraints)."""
+    nyi = hi[1] - lo[1]
+    nzi = hi[2] - lo[2]
+    nlines = (hi[0] - lo[0]) * nyi
+    for task in prange((nlines + _LINES - 1) // _LINES):
+        d1 = np.empty((3 * NVAR, nzi))
+        adv = np.empty((NVAR, nzi))
+        d2 = np.empty((6 * NSECOND, nzi))
+        geo = np.empty((NGEO, nzi))
+        tg = np.empty((_NGEO_TMP, nzi))
+        gtu, at, chr_ = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3, 3))
+        for line in range(task * _LINES, min(nlines, (task + 1) * _LINES)):
+            i = lo[0] + line // nyi
+            j = lo[1] + line - (line // nyi) * nyi
+            _line_passes(u, i, j, nzi, inv_dx, order, 3, d1, adv, d2, geo, tg)
+            _constraints_line(u, i, j, nzi, d1, geo, src, matter, out, gtu, at, chr_)
 
 
 class Workspace:
-    """Scratch arrays for one level shape: derivatives, advection terms and geometry of a slab
-    of `slab` x-planes of the interior (default: as many planes as fit in about 64 MB)."""
+    """What every right-hand side on one level shape shares: the interior's bounds and the
+    empty sources of vacuum (the fused kernels make their line scratch themselves)."""
 
-    SCRATCH_DOUBLES = 2**23
-
-    def __init__(self, shape, ghost=GHOST, slab=None):
+    def __init__(self, shape, ghost=GHOST):
         self.shape = tuple(int(n) for n in shape)
         self.ghost = int(ghost)
         self.lo = np.full(3, self.ghost, dtype=np.int64)
         self.hi = np.array(self.shape, dtype=np.int64) - self.ghost
         if np.any(self.hi <= self.lo):
             raise ValueError(f"a level of shape {self.shape} has no interior with ghost {ghost}")
-        nxi, nyi, nzi = (int(n) for n in self.hi - self.lo)
-        per_plane = nyi * nzi * (3 * NVAR + 6 * NSECOND + NVAR + NGEO)
-        self.slab = int(slab) if slab else max(1, min(nxi, self.SCRATCH_DOUBLES // per_plane))
-        s = self.slab
-        self.d1 = np.empty((s, nyi, 3 * NVAR, nzi))  # contiguous in k: passes 1a, 1b vectorise
-        self.d2 = np.empty((s, nyi, 6 * NSECOND, nzi))
-        self.adv = np.empty((s, nyi, NVAR, nzi))
-        self.geo = np.empty((s, nyi, NGEO, nzi))
         self.no_sources = np.zeros((NSOURCE, 1, 1, 1))
-
-    def slabs(self):
-        for i0 in range(self.lo[0], self.hi[0], self.slab):
-            yield int(i0), int(min(self.slab, self.hi[0] - i0))
 
 
 def _prepare(u, dx, fd_order, ghost, sources, workspace):
@@ -546,13 +543,9 @@ def rhs(u, dx, fd_order=4, eta=1.0, eps_ko=0.0, sources=None, out=None, *, harmo
         out = np.zeros_like(u)
     elif out.shape != u.shape or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError("out must be a C-contiguous float64 array of the level's shape")
-    for i0, ns in ws.slabs():
-        _first_derivatives(u, i0, ns, ws.lo, ws.hi, inv_dx, fd_order, ws.d1, ws.adv)
-        _second_derivatives(u, i0, ns, ws.lo, ws.hi, inv_dx, fd_order, ws.d2)
-        _geometry(u, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.geo)
-        _evolution(u, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.adv, ws.geo, src, matter,
-                   float(harmonic_f), float(harmonic_n), float(shift_gamma_coeff), float(eta),
-                   bool(advect_lapse), bool(advect_shift), out)
+    _rhs_lines(u, ws.lo, ws.hi, inv_dx, fd_order, src, matter, float(harmonic_f),
+               float(harmonic_n), float(shift_gamma_coeff), float(eta), bool(advect_lapse),
+               bool(advect_shift), out, 4)
     if ko_lapse is not None:
         field = lapse_dissipation(u[ALPHA], float(eps_ko), *ko_lapse)
         fd.add_dissipation(u, out, float(eps_ko), inv_dx, fd_order, ws.lo, ws.hi, field)
@@ -568,9 +561,5 @@ def constraints(u, dx, fd_order=4, sources=None, out=None, *, ghost=GHOST, works
         out = np.zeros((NCON, *u.shape[1:]))
     elif out.shape != (NCON, *u.shape[1:]) or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError(f"out must be a C-contiguous float64 array ({NCON}, nx, ny, nz)")
-    for i0, ns in ws.slabs():
-        _first_derivatives(u, i0, ns, ws.lo, ws.hi, inv_dx, fd_order, ws.d1, ws.adv)
-        _second_derivatives(u, i0, ns, ws.lo, ws.hi, inv_dx, fd_order, ws.d2)
-        _geometry(u, i0, ns, ws.lo, ws.hi, ws.d1, ws.d2, ws.geo)
-        _constraints(u, i0, ns, ws.lo, ws.hi, ws.d1, ws.geo, src, matter, out)
+    _constraint_lines(u, ws.lo, ws.hi, inv_dx, fd_order, src, matter, out)
     return out

@@ -267,8 +267,8 @@ def test_numba_rhs_equals_the_slow_twin(random_level, order):
     want = twin_rhs(u, h, order, eta=1.3, eps=0.2, src=src, adv_lapse=True, adv_shift=True)
     assert np.max(rel_err(interior(got), want)) < 1e-10
     assert np.all(got[:, :G] == 0) and np.all(got[:, -G:] == 0)  # ghosts untouched
-    # vacuum, harmonic slicing, no advection in the gauge, no dissipation; a thin slab (3 planes)
-    ws = br.Workspace(u.shape[1:], slab=3)
+    # vacuum, harmonic slicing, no advection in the gauge, no dissipation, a workspace given
+    ws = br.Workspace(u.shape[1:])
     got = br.rhs(u, h, order, eta=0.5, harmonic_f=1.0, harmonic_n=2.0, workspace=ws)
     want = twin_rhs(u, h, order, eta=0.5, hf=1.0, hn=2.0)
     assert np.max(rel_err(interior(got), want)) < 1e-10
