@@ -407,7 +407,8 @@ _LINES = 8  # lines per parallel task of the fused kernels (their scratch made o
 # The fused kernels themselves take no fast-math flags: pass 1b must not reassociate (a
 # constant field's second differences cancel exactly), and the function-level flags of a
 # fast-math kernel would reach its code once LLVM inlines it. The other passes are compiled
-# with FAST as functions of their own, whose instructions keep their flags when inlined.
+# with FAST as functions of their own, whose instructions keep their flags when inlined; each
+# pass is a function compiled once, which both kernels (RHS, constraints) call.
 @numba.njit(cache=True, fastmath=FAST)
 def _first_line_4(u, i, j, nzi, inv_dx, d1, adv):
     _first_line(u, i, j, nzi, inv_dx, 4, d1, adv)
@@ -418,17 +419,27 @@ def _first_line_6(u, i, j, nzi, inv_dx, d1, adv):
     _first_line(u, i, j, nzi, inv_dx, 6, d1, adv)
 
 
+@numba.njit(cache=True)  # exact cancellation on constants: no reassociation
+def _second_line_4(u, i, j, nzi, inv_dx, d2):
+    _second_line(u, i, j, nzi, inv_dx, 4, d2)
+
+
+@numba.njit(cache=True)
+def _second_line_6(u, i, j, nzi, inv_dx, d2):
+    _second_line(u, i, j, nzi, inv_dx, 6, d2)
+
+
 @numba.njit(cache=True, inline="always")
 def _line_passes(u, i, j, nzi, inv_dx, order, upto, d1, adv, d2, geo, tg):
     """Passes 1a, 1b and 2 of one line, the first `upto` of them (the bench's breakdown)."""
     if order == 4:  # a literal order in each call: the stencil offsets fold
         _first_line_4(u, i, j, nzi, inv_dx, d1, adv)
         if upto > 1:
-            _second_line(u, i, j, nzi, inv_dx, 4, d2)
+            _second_line_4(u, i, j, nzi, inv_dx, d2)
     else:
         _first_line_6(u, i, j, nzi, inv_dx, d1, adv)
         if upto > 1:
-            _second_line(u, i, j, nzi, inv_dx, 6, d2)
+            _second_line_6(u, i, j, nzi, inv_dx, d2)
     if upto > 2:
         _geometry_line(u, i, j, nzi, d1, d2, geo, tg)
 
