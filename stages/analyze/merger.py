@@ -5,7 +5,9 @@ From a run directory of a binary (binary.h5: LORENE's M_ADM, J, Omega):
   * the (2,2) strain at null infinity (gw_report.gw_analysis, psi4 by default, cut off at
     OMEGA0_FRACTION of LORENE's 2 Omega), its error estimates relative to the peak
     (strain_error: extrapolation, cut-off), and from it
-    the merger time t_merger (the peak of |h22|, in retarded time), the GW frequency
+    the merger time t_merger (the peak of |h22|, in retarded time, when it stands
+    MERGER_PEAK_RATIO above the early amplitude with T_POST of record after it; null for an
+    inspiral record), the GW frequency
     f = -d(phase)/dt / 2 pi early in the inspiral (the slope of the phase fitted over
     INSPIRAL_WINDOW after the junk radiation of the first T_JUNK) and at the peak;
   * f2, the main peak of the |FFT| of h22 over the post-merger signal (from T_POST after the
@@ -58,6 +60,10 @@ MASS_TOL = 0.02
 # at most this (coordinate quantities and the Newtonian formula in a strong field)
 PHASE_TOL = 0.5
 CHI_RANGE = (0.6, 0.9)
+# the merger's |h22| peak against the median over the early window: the quadrupole amplitude
+# grows as f^(2/3), and from ~590 Hz to the 1.5-2 kHz of a merger that is 1.9-2.2x, with the
+# merger's own burst on top (4x in the synthetic record of the tests)
+MERGER_PEAK_RATIO = 1.8
 
 
 def radiated_angular_momentum(strain, news):
@@ -75,24 +81,33 @@ def gw_figures(h22, t_junk=T_JUNK, window=INSPIRAL_WINDOW, t_post=T_POST, post_m
     t = h22.t
     amp = h22.amplitude
     i = int(np.argmax(amp))
-    t_merger = float(t[i])
     f_hz = 1e3 * np.abs(units.frequency_code_to_khz(h22.frequency))
     # retarded time 0 is where the run began to radiate (psi4 before it is the light travel);
     # the early frequency is the slope of a straight line through the phase, which averages
     # out the ringing of the integration and the junk that the instantaneous one shows
-    early = (t >= t_junk) & (t <= min(t_junk + window, t_merger))
+    early = (t >= t_junk) & (t <= min(t_junk + window, float(t[i])))
+    # a merger is a peak well above the early inspiral's amplitude (MERGER_PEAK_RATIO) with at
+    # least t_post of record after it, not the largest |h22| of a record that ends before it
+    # (an eccentric inspiral's is modulated; the integration rings at the record's end)
+    merged = (np.count_nonzero(early) >= 8 and t[-1] - t[i] >= t_post
+              and amp[i] >= MERGER_PEAK_RATIO * float(np.median(amp[early])))
+    if not merged:
+        early = (t >= t_junk) & (t <= t_junk + window)
     f_initial = None
     if np.count_nonzero(early) >= 8:
         slope = np.polyfit(t[early], np.unwrap(np.angle(h22.values[early])), 1)[0]
         f_initial = float(1e3 * abs(units.frequency_code_to_khz(slope)))
+    out = {"t_merger": None, "t_merger_ms": None, "f_gw_initial_Hz": f_initial,
+           "f_gw_merger_Hz": None, "f2_Hz": None, "h22_peak": float(amp[i])}
+    if not merged:
+        return out
+    t_merger = float(t[i])
     end = t[-1] if t_bh is None else min(t[-1], t_bh)
-    f2 = None
     if end - (t_merger + t_post) >= post_min:
         post = (t >= t_merger + t_post) & (t <= end)
-        f2 = _spectral_peak_hz(t[post], h22.values[post])
-    return {"t_merger": t_merger, "t_merger_ms": units.code_to_ms(t_merger),
-            "f_gw_initial_Hz": f_initial, "f_gw_merger_Hz": float(f_hz[i]), "f2_Hz": f2,
-            "h22_peak": float(amp[i])}
+        out["f2_Hz"] = _spectral_peak_hz(t[post], h22.values[post])
+    return out | {"t_merger": t_merger, "t_merger_ms": units.code_to_ms(t_merger),
+                  "f_gw_merger_Hz": float(f_hz[i])}
 
 
 def _spectral_peak_hz(t, x):
@@ -149,9 +164,12 @@ def merger_report(run_dir, source="psi4", extrapolate=None, radius=None, omega0=
     if gw is not None and source == "psi4" and all(k in ds for k in QUADRUPOLE):
         quad = gw_analysis(run, source="quadrupole", mass=binary["M_adm"])
         q22 = next(h for h in quad.strain if (h.l, h.m) == (2, 2))
-        report["quadrupole_phase"] = phase_difference(
-            next(h for h in gw.strain if (h.l, h.m) == (2, 2)), q22, T_JUNK,
-            figures["t_merger"] - 0.5 * T_POST)
+        h22 = next(h for h in gw.strain if (h.l, h.m) == (2, 2))
+        # to just before the merger, or without one to T_POST before the record's end (where
+        # the integration rings)
+        stop = (h22.t[-1] - T_POST if figures["t_merger"] is None
+                else figures["t_merger"] - 0.5 * T_POST)
+        report["quadrupole_phase"] = phase_difference(h22, q22, T_JUNK, min(stop, q22.t[-1]))
     if bh is not None:
         report["bh"] = {"t_ms": units.code_to_ms(bh["t"]), "M": bh["M"], "chi": bh["chi"]}
     ejecta = _ejecta(run)
@@ -294,7 +312,8 @@ def merger_figure(report, gw, ds):
     t_ms = units.code_to_ms(h22.t)
     axes[0].plot(t_ms, h22.values.real, lw=0.8, label=r"Re $r h^{22}$")
     axes[0].plot(t_ms, h22.amplitude, lw=0.8, label=r"$|r h^{22}|$")
-    axes[0].axvline(report["t_merger_ms"], color="k", lw=0.6, ls="--", label="merger")
+    if report["t_merger_ms"] is not None:
+        axes[0].axvline(report["t_merger_ms"], color="k", lw=0.6, ls="--", label="merger")
     axes[0].set_xlim(left=0.0)  # before u = 0: the light travel to the sphere
     axes[0].set_xlabel("retarded time [ms]")
     axes[0].set_ylabel(r"$r h$ [M$_\odot$]")

@@ -158,3 +158,19 @@ def test_a_record_too_short_for_the_strain_gets_null_gw_figures(tmp_path):
     assert "shorter than" in rep["gw_note"] and rep["t_merger_ms"] is None
     assert rep["E_gw"] is None and rep["M_ej"] == pytest.approx(0.17, rel=1e-12)
     assert "f_gw_initial_vs_lorene" not in rep["checks"]
+
+
+def test_an_inspiral_record_has_no_merger_time(tmp_path):
+    """A record that ends before the merger (here cut at 5 ms of retarded time, where the
+    integrated strain's |h22| reaches 2.1x its early median 0.5 ms before the end, where the
+    integration rings): t_merger, f_gw_merger and f2 are null (a merger needs T_POST of record
+    after its peak), the early frequency is still measured."""
+    run = make_merger_run(tmp_path / "run", span=units.ms_to_code(5.0) + R_STAR)
+    r = CliRunner().invoke(analyze.main, ["merger", str(run), "--extrapolate", "none", "--json",
+                                          "--plot", str(tmp_path / "m.png")],
+                           catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    rep = json.loads(r.stdout)
+    assert rep["t_merger_ms"] is None and rep["f_gw_merger_Hz"] is None and rep["f2_Hz"] is None
+    assert rep["f_gw_initial_Hz"] == pytest.approx(608.6, rel=0.015)
+    assert rep["h22_peak"] > 0.0 and rep["quadrupole_phase"] is not None
