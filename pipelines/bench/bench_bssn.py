@@ -52,9 +52,10 @@ def passes(lay, system, u):
     inv_dx = np.full(3, 1.0 / lay.dx(0))
 
     def upto(k):
-        return _median(lambda: bssn_rhs._rhs_lines(
+        return _median(lambda: bssn_rhs._lines(
             u0, ws.lo, ws.hi, inv_dx, p.fd_order, ws.no_sources, False, p.harmonic_f,
-            p.harmonic_n, p.shift_gamma_coeff, p.eta, p.advect_lapse, p.advect_shift, out, k))
+            p.harmonic_n, p.shift_gamma_coeff, p.eta, p.advect_lapse, p.advect_shift, out, k,
+            False))
 
     cumulative = [0.0] + [upto(k) for k in (1, 2, 3, 4)]
     names = ("first_derivatives", "second_derivatives", "geometry", "evolution")

@@ -401,14 +401,14 @@ def _constraints_line(u, i, j, nzi, d1, g, src, matter, out, gtu, at, chr_):
             out[4 + a, i, j, k] = u[GAM + a, i, j, k] - g[G_GD + a, kk]
 
 
-_LINES = 8  # lines per parallel task of the fused kernels (their scratch made once per task)
+_LINES = 8  # lines per parallel task of the fused kernel (its scratch made once per task)
 
 
 # The fused kernels themselves take no fast-math flags: pass 1b must not reassociate (a
 # constant field's second differences cancel exactly), and the function-level flags of a
 # fast-math kernel would reach its code once LLVM inlines it. The other passes are compiled
 # with FAST as functions of their own, whose instructions keep their flags when inlined; each
-# pass is a function compiled once, which both kernels (RHS, constraints) call.
+# pass is a function compiled once.
 @numba.njit(cache=True, fastmath=FAST)
 def _first_line_4(u, i, j, nzi, inv_dx, d1, adv):
     _first_line(u, i, j, nzi, inv_dx, 4, d1, adv)
@@ -445,11 +445,11 @@ def _line_passes(u, i, j, nzi, inv_dx, order, upto, d1, adv, d2, geo, tg):
 
 
 @numba.njit(cache=True, parallel=True)
-def _rhs_lines(u, lo, hi, inv_dx, order, src, matter, hf, hn, shift_c, eta, advect_lapse,
-               advect_shift, out, upto):
-    """The right-hand side, passes 1a, 1b, 2 and 3 (the first `upto`, 4 for all) line by line:
-    a line's derivatives, geometry and scratch (about 50 kB) stay in the core's cache from one
-    pass to the next."""
+def _lines(u, lo, hi, inv_dx, order, src, matter, hf, hn, shift_c, eta, advect_lapse,
+           advect_shift, out, upto, constraints):
+    """Line by line: passes 1a, 1b, 2, then the right-hand side (pass 3; the first `upto`
+    passes, 4 for all) or, with `constraints`, H, M_i and G^i into out. A line's derivatives,
+    geometry and scratch (about 50 kB) stay in the core's cache from one pass to the next."""
     nyi = hi[1] - lo[1]
     nzi = hi[2] - lo[2]
     nlines = (hi[0] - lo[0]) * nyi
@@ -460,33 +460,17 @@ def _rhs_lines(u, lo, hi, inv_dx, order, src, matter, hf, hn, shift_c, eta, adve
         geo = np.empty((NGEO, nzi))
         tg = np.empty((_NGEO_TMP, nzi))
         te = np.empty((_NEVO_TMP, nzi))
-        for line in range(task * _LINES, min(nlines, (task + 1) * _LINES)):
-            i = lo[0] + line // nyi
-            j = lo[1] + line - (line // nyi) * nyi
-            _line_passes(u, i, j, nzi, inv_dx, order, upto, d1, adv, d2, geo, tg)
-            if upto > 3:
-                _evolution_line(u, i, j, nzi, d1, d2, adv, geo, src, matter, hf, hn, shift_c,
-                                eta, advect_lapse, advect_shift, out, te)
-
-
-@numba.njit(cache=True, parallel=True)
-def _constraint_lines(u, lo, hi, inv_dx, order, src, matter, out):
-    """H, M_i and G^i line by line (passes 1a, 1b, 2, then the constraints)."""
-    nyi = hi[1] - lo[1]
-    nzi = hi[2] - lo[2]
-    nlines = (hi[0] - lo[0]) * nyi
-    for task in prange((nlines + _LINES - 1) // _LINES):
-        d1 = np.empty((3 * NVAR, nzi))
-        adv = np.empty((NVAR, nzi))
-        d2 = np.empty((6 * NSECOND, nzi))
-        geo = np.empty((NGEO, nzi))
-        tg = np.empty((_NGEO_TMP, nzi))
         gtu, at, chr_ = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3, 3))
         for line in range(task * _LINES, min(nlines, (task + 1) * _LINES)):
             i = lo[0] + line // nyi
             j = lo[1] + line - (line // nyi) * nyi
-            _line_passes(u, i, j, nzi, inv_dx, order, 3, d1, adv, d2, geo, tg)
-            _constraints_line(u, i, j, nzi, d1, geo, src, matter, out, gtu, at, chr_)
+            _line_passes(u, i, j, nzi, inv_dx, order, 3 if constraints else upto, d1, adv, d2,
+                         geo, tg)
+            if constraints:
+                _constraints_line(u, i, j, nzi, d1, geo, src, matter, out, gtu, at, chr_)
+            elif upto > 3:
+                _evolution_line(u, i, j, nzi, d1, d2, adv, geo, src, matter, hf, hn, shift_c,
+                                eta, advect_lapse, advect_shift, out, te)
 
 
 class Workspace:
@@ -554,9 +538,9 @@ def rhs(u, dx, fd_order=4, eta=1.0, eps_ko=0.0, sources=None, out=None, *, harmo
         out = np.zeros_like(u)
     elif out.shape != u.shape or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError("out must be a C-contiguous float64 array of the level's shape")
-    _rhs_lines(u, ws.lo, ws.hi, inv_dx, fd_order, src, matter, float(harmonic_f),
-               float(harmonic_n), float(shift_gamma_coeff), float(eta), bool(advect_lapse),
-               bool(advect_shift), out, 4)
+    _lines(u, ws.lo, ws.hi, inv_dx, fd_order, src, matter, float(harmonic_f),
+           float(harmonic_n), float(shift_gamma_coeff), float(eta), bool(advect_lapse),
+           bool(advect_shift), out, 4, False)
     if ko_lapse is not None:
         field = lapse_dissipation(u[ALPHA], float(eps_ko), *ko_lapse)
         fd.add_dissipation(u, out, float(eps_ko), inv_dx, fd_order, ws.lo, ws.hi, field)
@@ -572,5 +556,6 @@ def constraints(u, dx, fd_order=4, sources=None, out=None, *, ghost=GHOST, works
         out = np.zeros((NCON, *u.shape[1:]))
     elif out.shape != (NCON, *u.shape[1:]) or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError(f"out must be a C-contiguous float64 array ({NCON}, nx, ny, nz)")
-    _constraint_lines(u, ws.lo, ws.hi, inv_dx, fd_order, src, matter, out)
+    _lines(u, ws.lo, ws.hi, inv_dx, fd_order, src, matter, 2.0, 1.0, 0.75, 1.0, False, False,
+           out, 4, True)
     return out
