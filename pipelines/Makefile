@@ -264,9 +264,14 @@ BNS_COLLAPSE = grid.max_levels=8 collapse.add_level_below=[0.4,0.25] bssn.subcyc
 BNS_ANALYZE ?=
 # the density in the orbital and the x-z plane at these times (the nearest snapshots)
 BNS_RENDER_T ?= 0,0.25 ms,0.5 ms,1 ms,2 ms,4 ms,6 ms,8 ms,10 ms,12 ms
-BNS_DIR = $(OUT)/bns-merger
-BNS_LORENE = $(OUT)/bns-ref/45_17.lorene/resu.d
-bns-merger: $(OUT)/bns-ref/45_17.json
+# BNS_SEP (km) picks the LORENE binary: the default 45 km inspirals ~2.5 orbits (~15 ms) before
+# contact; a closer one (e.g. BNS_SEP=35, LORENE converges there) reaches the merger within a few
+# ms, in its own out/bns-merger-35km/ and results/bns-merger-35km.json
+BNS_SEP ?= 45
+BNS_TAG = bns-merger$(if $(filter-out 45,$(BNS_SEP)),-$(BNS_SEP)km)
+BNS_DIR = $(OUT)/$(BNS_TAG)
+BNS_LORENE = $(OUT)/bns-ref/$(BNS_SEP)_17.lorene/resu.d
+bns-merger: $(OUT)/bns-ref/$(BNS_SEP)_17.json
 	for r in $(BNS_RES); do n=$${r%:*}; p=$${r#*:}; d=$(BNS_DIR)/$${n}_$$p; mkdir -p $$d; \
 	  { [ -f $$d/bns.h5 ] || sphincs-id bns --lorene $(BNS_LORENE) --particles $$n \
 	      --neighbours 300 --equatorial-symmetry --levels 6 --points $$p --outer 832 \
@@ -280,7 +285,7 @@ bns-merger: $(OUT)/bns-ref/45_17.json
 	    --half-width 40 --times "$(BNS_RENDER_T)" --out $$d/density_$$pl.png || exit 1; done \
 	    || exit 1; \
 	done
-	python scripts/merger_summary.py results/bns-merger.json \
+	python scripts/merger_summary.py results/$(BNS_TAG).json \
 	  $(foreach r,$(BNS_RES),$(r):$(BNS_DIR)/$(subst :,_,$(r))/merger.json:$(BNS_DIR)/$(subst :,_,$(r))/wall.txt)
 
 # Collapse of the unstable star (issue 18): scenes/tov-collapse.toml at two resolutions

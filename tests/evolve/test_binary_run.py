@@ -22,9 +22,10 @@ from click.testing import CliRunner
 
 from sphincs_cli import evolve as evolve_cli
 from sphincs_cli import id as id_cli
-from stages.io.grid_file import read_grid
+from stages.io.grid_file import read_grid, write_grid
 from stages.io.timeseries import read_timeseries
 from stages.physics import units
+from stages.spacetime.bssn_evolution import BSSNEvolution
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = str(ROOT / "pipelines" / "scenes" / "bns-merger.toml")
@@ -143,6 +144,58 @@ def test_a_driver_at_rest_at_the_initial_state_keeps_lorenes_shift(binary_run, s
     # the integrated driver: 1 - exp(-C eta t) = 0.89 of the shift gone by t = 3 (measured
     # 0.078 of 0.092); at rest at it 0.0010
     assert change["zero"] > 0.5 * top and change["rest"] < 0.05 * top, (change, top)
+
+
+def _corotating(path, out, omega, turn_velocities):
+    """A copy of the particle and grid files in coordinates turning at omega about z: beta' =
+    beta + omega z x r on every level and, if turn_velocities, v' = v - omega z x r (the
+    particles' U, and so their S, unchanged); no LORENE solution named, so the grid file is
+    the metric."""
+    out.mkdir()
+    layout, fields, data, attrs = read_grid(path.with_suffix(".nc"))
+    data = np.array(data)
+    for level in range(layout.levels):
+        x, y, _ = layout.coordinates(level)
+        data[level, fields.index("beta_x")] -= omega * y + 0.0 * x
+        data[level, fields.index("beta_y")] += omega * x + 0.0 * y
+    write_grid(out / "bns.nc", layout, fields, data, attrs)
+    shutil.copy(path, out / "bns.h5")
+    with h5py.File(out / "bns.h5", "r+") as h5:
+        x, v = h5["position"][:], h5["velocity"][:]
+        if turn_velocities:
+            v[:, 0] += omega * x[:, 1]
+            v[:, 1] -= omega * x[:, 0]
+        h5["velocity"][...] = v
+        h5.attrs["lorene_resu"] = "none"
+    return out / "bns.h5"
+
+
+def test_on_lorenes_metric_held_the_corotating_stars_stay_in_place(small_binary, tmp_path,
+                                                                    monkeypatch):
+    """LORENE's binary is helically symmetric: in coordinates turning at its Omega its metric
+    is stationary and its stars stand still. With that metric held (the BSSN rate zero) the
+    particles, their gravity and LORENE's velocities alone decide whether they do: a check of
+    the particle side of the orbit that no coordinate effect of the evolving gauge enters.
+    The same run with the inertial velocities kept shows what a velocity error of Omega r
+    does. Measured over 20 M: separation change 0.023 M, phase 5.8e-4 rad against 1.24 M and
+    0.17 rad with the velocities unturned (on the 42 km binary, 2 x 3000 particles, over 91 M:
+    28.423 -> 28.414 M, omega' below 3e-5 against Omega = 0.0100)."""
+    path, outer, _ = small_binary
+    omega = float(read_grid(path.with_suffix(".nc"))[3]["lorene_omega_code"])
+    monkeypatch.setattr(BSSNEvolution, "rhs", lambda self, u, out, sources=None, first=0:
+                        out.fill(0.0) or out)
+    moved = {}
+    for turned in (True, False):
+        start = _corotating(path, tmp_path / f"turned_{turned}", omega, turned)
+        run = start.parent / "run"
+        r = invoke(evolve_cli, [SCENE, *_mesh(outer), "scene.t_end=20.0", "--initial", str(start),
+                                "--out", str(run)])
+        assert r.exit_code == 0, r.output
+        ds = read_timeseries(run / "diagnostics.nc")
+        sep, phase = ds["separation"].values, np.unwrap(ds["orbital_phase"].values)
+        moved[turned] = (np.abs(sep - sep[0]).max(), np.abs(phase - phase[0]).max())
+    assert moved[True][0] < 0.05 and moved[True][1] < 0.003, moved
+    assert moved[False][0] > 20 * moved[True][0] and moved[False][1] > 10 * moved[True][1], moved
 
 
 @pytest.mark.parametrize("extra, words", [
