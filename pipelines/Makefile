@@ -264,9 +264,11 @@ BNS_COLLAPSE = grid.max_levels=8 collapse.add_level_below=[0.4,0.25] bssn.subcyc
 BNS_ANALYZE ?=
 # the density in the orbital and the x-z plane at these times (the nearest snapshots)
 BNS_RENDER_T ?= 0,0.25 ms,0.5 ms,1 ms,2 ms,4 ms,6 ms,8 ms,10 ms,12 ms
-# BNS_SEP (km) picks the LORENE binary: the default 45 km inspirals ~2.5 orbits (~15 ms) before
-# contact; a closer one (e.g. BNS_SEP=35, LORENE converges there) reaches the merger within a few
-# ms, in its own out/bns-merger-35km/ and results/bns-merger-35km.json
+# BNS_SEP (km) picks the LORENE binary, each in its own out/bns-merger-42km/ and
+# results/bns-merger-42km.json (45 km, the default, keeps out/bns-merger/). 42 km is the closest
+# LORENE's Bin_star converges to at 17x13x12 (40, 38, 35 km fail near mass shedding, with one
+# sentence from sphincs-id); its binary widened to the 45 km one's orbit (README), so it does
+# not yet merge sooner.
 BNS_SEP ?= 45
 BNS_TAG = bns-merger$(if $(filter-out 45,$(BNS_SEP)),-$(BNS_SEP)km)
 BNS_DIR = $(OUT)/$(BNS_TAG)
