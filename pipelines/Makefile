@@ -244,7 +244,7 @@ apm-transient:
 
 # A binary neutron-star merger (issue 19): the LORENE reference binary (45 km, 17x13x12, the rule
 # of bns-lorene-reference), then for each resolution of BNS_RES (particles:points per level) the
-# APM particles at 300 neighbours with the grid file on the scene's mesh and scenes/bns-merger.toml
+# APM particles at the scene's 100 neighbours (sphincs-evolve refuses others) with the grid file on the scene's mesh and scenes/bns-merger.toml
 # evolved to BNS_T in restartable pieces in out/bns-merger/PARTICLES_POINTS: a run that has a
 # checkpoint continues from it, and wall.txt collects the wall time of each piece; then each
 # run's merger analysis (merger.json, merger.png), its ejecta (ejecta.json, ejecta.png: v_inf and
@@ -276,7 +276,7 @@ BNS_LORENE = $(OUT)/bns-ref/$(BNS_SEP)_17.lorene/resu.d
 bns-merger: $(OUT)/bns-ref/$(BNS_SEP)_17.json
 	for r in $(BNS_RES); do n=$${r%:*}; p=$${r#*:}; d=$(BNS_DIR)/$${n}_$$p; mkdir -p $$d; \
 	  { [ -f $$d/bns.h5 ] || sphincs-id bns --lorene $(BNS_LORENE) --particles $$n \
-	      --neighbours 300 --equatorial-symmetry --levels 6 --points $$p --outer 832 \
+	      --neighbours 100 --equatorial-symmetry --levels 6 --points $$p --outer 832 \
 	      --symmetry bitant --json -o $$d/bns.h5 > $$d/id.json; } && \
 	  /usr/bin/env time -a -f %e -o $$d/wall.txt sphincs-evolve scenes/bns-merger.toml \
 	    $$( [ -f $$d/run/checkpoint.h5 ] && echo --restart || echo --initial $$d/bns.h5 ) \

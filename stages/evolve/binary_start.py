@@ -21,6 +21,7 @@ LORENE's figures, the count of star 1's particles (ids below it), the matter's r
 mass that particles leaving the mesh orbit (LORENE's ADM mass).
 """
 
+import json
 import tempfile
 from pathlib import Path
 
@@ -56,6 +57,23 @@ def read_binary_particles(path):
         raise UserInputError(f"{path} lacks the datasets star and smoothing_length of a binary's "
                              f"particle file; make it anew with sphincs-id bns --particles N")
     return arrays, eos_attrs, attrs
+
+
+def check_neighbours(scene, attrs, path):
+    """Refuse a scene whose SPH neighbour number is not the one the APM placed the particles
+    for: their SPH density would differ at t = 0 from the density they were relaxed to, and the
+    stars start out of equilibrium. Measured on the 42 km binary (2 x 3000 particles placed at
+    300 neighbours, evolved at 100): the central density falls 20 % in 0.25 ms, the particles'
+    J_z rises to +0.5 % of LORENE's and their map's to +1.2 %, and the orbit widens by 16 % in
+    f_GW; placed at 100, the star pulsates by 6 % and the orbit does not widen (README)."""
+    placed = json.loads(attrs.get("apm_settings", "{}")).get("neighbours")
+    wanted = scene["hydro"]["neighbours"]
+    if placed is not None and int(placed) != wanted:
+        raise UserInputError(
+            f"the particles of {path} were placed for {placed} SPH neighbours and the scene "
+            f"evolves them with hydro.neighbours = {wanted}, which changes their density at the "
+            f"start: make them with sphincs-id bns --neighbours {wanted}, or set "
+            f"hydro.neighbours = {placed}")
 
 
 def check_symmetry(layout, x, v, nu, path):

@@ -159,6 +159,7 @@ class CoupledRun(Run):
         """A LORENE binary's particles and metric (stages.evolve.binary_start)."""
         arrays, eos_attrs, attrs = binary_start.read_binary_particles(path)
         check_cold_eos(scene, eos_attrs, path)
+        binary_start.check_neighbours(scene, attrs, path)
         layout = MeshLayout.from_scene(scene["grid"])
         x = np.ascontiguousarray(arrays["position"], dtype=np.float64)
         v, nu = arrays["velocity"], arrays["baryon_number"]

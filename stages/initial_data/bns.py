@@ -113,7 +113,38 @@ def integrals(layout, data, eos):
         kk = np.einsum("ia...,jb...,ij...,ab...->...", gu, gu, k, k)
         m_adm += np.sum(psi5 * (src[bv.RHO] + kk / (16.0 * np.pi)) * wts[level])
         j_z += np.sum(sg * (x * src[bv.S_VEC + 1] - y * src[bv.S_VEC]) * wts[level])
-    return {"baryon_mass": mb.tolist(), "adm_mass_volume": float(m_adm), "J_z": float(j_z)}
+    return {"baryon_mass": mb.tolist(), "adm_mass_volume": float(m_adm), "J_z": float(j_z),
+            **source_integrals(layout, data, [matter_sources(d, eos) for d in data])}
+
+
+def source_integrals(layout, data, sources):
+    """The mass-energy int sqrt(gamma) E and J_z = int sqrt(gamma) (x S_y - y S_x) of BSSN
+    sources (levels, NSOURCE, ...) on the composite grid (a mirrored axis counts twice)."""
+    wts = bd.composite_weights(layout) * np.prod([2.0 if m else 1.0 for m in layout.mirrored])
+    e = j_z = 0.0
+    for level in range(layout.levels):
+        w = sqrt_det_gamma(data[level]) * wts[level]
+        x, y, _ = layout.coordinates(level)
+        src = sources[level]
+        e += np.sum(w * src[bv.RHO])
+        j_z += np.sum(w * (x * src[bv.S_VEC + 1] - y * src[bv.S_VEC]))
+    return {"E": float(e), "J_z_matter": float(j_z)}
+
+
+def particle_integrals(particles):
+    """The particles' quadrature of source_integrals: sum_b V_b sqrt(gamma_b) (E_b, x S_y -
+    y S_x) with V_b = nu_b / N*_b and each particle's T_munu in its own metric."""
+    from stages.coupling import tmunu
+
+    p = particles
+    t = tmunu.particle_tmunu(p["adm_metric"], p["velocity"], p["density"],
+                             p["specific_internal_energy"], p["pressure"])
+    adm = np.ascontiguousarray(p["adm_metric"].T[:, :, None, None])
+    src = tmunu.bssn_sources(np.ascontiguousarray(t.T[:, :, None, None]), adm)[:, :, 0, 0]
+    w = p["baryon_number"] / p["N_star"] * sqrt_det_gamma(adm)[:, 0, 0]
+    x, y = p["position"][:, 0], p["position"][:, 1]
+    return {"E": float(np.sum(w * src[bv.RHO])),
+            "J_z_matter": float(np.sum(w * (x * src[bv.S_VEC + 1] - y * src[bv.S_VEC])))}
 
 
 def constraint_check(layout, data, eos, fd_order=4, sources=None):

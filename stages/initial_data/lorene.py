@@ -498,4 +498,20 @@ def check_report(layout, data, attrs, fd_order=4, particles=None, kernel="wendla
               "lorene": lor, "finest_dx": layout.dx(layout.levels - 1), "levels": layout.levels}
     if counters is not None:
         report["particle_mapping"] = counters
+        report["particle_sources"] = _source_consistency(ints, bns.particle_integrals(particles),
+                                                         bns.source_integrals(layout, data, sources))
     return report
+
+
+def _source_consistency(lorene_fluid, particles, mapped):
+    """E and J_z of LORENE's fluid on the mesh, of the particles (their own quadrature) and of
+    their map: the evolving metric starts from LORENE's, so the last two's departures from the
+    first are the matter it does not hold (measured on the 42 km binary: 1 % more mapped S_i
+    widens the orbit by 0.5 M within 1 ms, README "Binary neutron-star merger")."""
+    out = {}
+    for key, name in (("E", "E"), ("J_z_matter", "J_z")):
+        ref = lorene_fluid[key]
+        out[name] = {"lorene": ref, "particles": particles[key], "mapped": mapped[key],
+                     "particles_rel_error": (particles[key] - ref) / ref,
+                     "mapped_rel_error": (mapped[key] - ref) / ref}
+    return out

@@ -202,6 +202,7 @@ def test_on_lorenes_metric_held_the_corotating_stars_stay_in_place(small_binary,
     (["grid.symmetry='octant'"], "not symmetric under x -> -x"),
     (["grid.levels=4"], "beyond the finest level's half-width"),
     (["gw.radii=[10.0]"], "must lie outside the matter"),
+    (["hydro.neighbours=60"], "were placed for 40 SPH neighbours"),
 ])
 def test_bad_binary_scenes_are_one_sentence(small_binary, tmp_path, extra, words):
     path, outer, _ = small_binary

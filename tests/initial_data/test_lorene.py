@@ -312,6 +312,11 @@ def test_constraints_with_the_particles_matter(particles9):
     # (without the surface fill of the mapping: H 1.2e-4, M 1.2e-5)
     assert h_p < 8.0 * h_l and h_p < 0.1 * h_v
     assert m_p < 1.5 * m_l
+    # the particles' own quadrature of LORENE's E and J_z (measured +0.21 % and +0.20 %) and
+    # their map onto the mesh (+0.89 % and +0.94 %), which the evolving metric starts from
+    for name, s in summary["checks"]["particle_sources"].items():
+        assert abs(s["particles_rel_error"]) < 5e-3, name
+        assert abs(s["mapped_rel_error"]) < 2e-2, name
     mapping = summary["checks"]["particle_mapping"]
     assert mapping["points"] == mapping["vacuum"] + mapping["restricted"] + sum(
         v for k, v in mapping.items() if k.startswith("order_"))
