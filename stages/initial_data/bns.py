@@ -97,24 +97,24 @@ def integrals(layout, data, eos):
     a mirrored axis counts twice."""
     wts = bd.composite_weights(layout) * np.prod([2.0 if m else 1.0 for m in layout.mirrored])
     mb = np.zeros(2)
-    m_adm = j_z = 0.0
+    m_adm = 0.0
+    sources = [matter_sources(d, eos) for d in data]
     for level in range(layout.levels):
         d = data[level]
         sg = sqrt_det_gamma(d)
-        x, y, _ = layout.coordinates(level)
+        x, _, _ = layout.coordinates(level)
         dens = d[_IDX["rho"]] * lorentz_factor(d) * sg * wts[level]
         mb[0] += dens[np.broadcast_to(x < 0, dens.shape)].sum()
         mb[1] += dens[np.broadcast_to(x > 0, dens.shape)].sum()
-        src = matter_sources(d, eos)
+        src = sources[level]
         psi5 = sg ** (5.0 / 6.0)
         g = _sym(d[4:10])
         gu = np.moveaxis(np.linalg.inv(np.moveaxis(g, (0, 1), (-2, -1))), (-2, -1), (0, 1))
         k = _sym(d[_IDX["K_xx"]:_IDX["K_xx"] + 6])
         kk = np.einsum("ia...,jb...,ij...,ab...->...", gu, gu, k, k)
         m_adm += np.sum(psi5 * (src[bv.RHO] + kk / (16.0 * np.pi)) * wts[level])
-        j_z += np.sum(sg * (x * src[bv.S_VEC + 1] - y * src[bv.S_VEC]) * wts[level])
-    return {"baryon_mass": mb.tolist(), "adm_mass_volume": float(m_adm), "J_z": float(j_z),
-            **source_integrals(layout, data, [matter_sources(d, eos) for d in data])}
+    return {"baryon_mass": mb.tolist(), "adm_mass_volume": float(m_adm),
+            **source_integrals(layout, data, sources)}
 
 
 def source_integrals(layout, data, sources):
@@ -128,7 +128,7 @@ def source_integrals(layout, data, sources):
         src = sources[level]
         e += np.sum(w * src[bv.RHO])
         j_z += np.sum(w * (x * src[bv.S_VEC + 1] - y * src[bv.S_VEC]))
-    return {"E": float(e), "J_z_matter": float(j_z)}
+    return {"E": float(e), "J_z": float(j_z)}
 
 
 def particle_integrals(particles):
@@ -144,7 +144,7 @@ def particle_integrals(particles):
     w = p["baryon_number"] / p["N_star"] * sqrt_det_gamma(adm)[:, 0, 0]
     x, y = p["position"][:, 0], p["position"][:, 1]
     return {"E": float(np.sum(w * src[bv.RHO])),
-            "J_z_matter": float(np.sum(w * (x * src[bv.S_VEC + 1] - y * src[bv.S_VEC])))}
+            "J_z": float(np.sum(w * (x * src[bv.S_VEC + 1] - y * src[bv.S_VEC])))}
 
 
 def constraint_check(layout, data, eos, fd_order=4, sources=None):

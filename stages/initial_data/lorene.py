@@ -509,9 +509,9 @@ def _source_consistency(lorene_fluid, particles, mapped):
     first are the matter it does not hold (measured on the 42 km binary: 1 % more mapped S_i
     widens the orbit by 0.5 M within 1 ms, README "Binary neutron-star merger")."""
     out = {}
-    for key, name in (("E", "E"), ("J_z_matter", "J_z")):
+    for key in ("E", "J_z"):
         ref = lorene_fluid[key]
-        out[name] = {"lorene": ref, "particles": particles[key], "mapped": mapped[key],
-                     "particles_rel_error": (particles[key] - ref) / ref,
-                     "mapped_rel_error": (mapped[key] - ref) / ref}
+        out[key] = {"lorene": ref, "particles": particles[key], "mapped": mapped[key],
+                    "particles_rel_error": (particles[key] - ref) / ref,
+                    "mapped_rel_error": (mapped[key] - ref) / ref}
     return out
